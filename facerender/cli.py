@@ -1,0 +1,75 @@
+"""The ``facerender`` command: a click group whose subcommands are imported only when used (fast start)."""
+from __future__ import annotations
+
+import importlib
+import sys
+
+import click
+
+from . import __version__
+from .errors import FacerenderError
+
+# name -> (module, attribute, one-line help). Modules live in facerender/commands/, one per area.
+COMMANDS: dict[str, tuple[str, str, str]] = {
+    "render": ("facerender.commands.render", "render", "Render an expression to a PNG."),
+    "sheet": ("facerender.commands.render", "sheet", "Render several expressions as a labelled contact sheet."),
+    "eval": ("facerender.commands.language", "eval_cmd", "Evaluate an expression sentence and print its FAP values."),
+    "expressions": ("facerender.commands.language", "expressions", "List the named expressions of the library."),
+    "model": ("facerender.commands.model", "model", "Inspect, export or rebuild the face model."),
+    "golden": ("facerender.commands.golden", "golden", "Check or update golden images."),
+    "figures": ("facerender.commands.golden", "figures", "Reproduce figures (the paper's figures 2-7)."),
+    "faps": ("facerender.commands.faps", "faps_cmd", "List the MPEG-4 FAP table."),
+}
+
+
+class LazyGroup(click.Group):
+    """A group that imports a subcommand's module only when that subcommand runs."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted(COMMANDS)
+
+    def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
+        if name not in COMMANDS:
+            return None
+        module, attr, _ = COMMANDS[name]
+        return getattr(importlib.import_module(module), attr)
+
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        # Help for the group must not import every subcommand (cold start), so use the table's line.
+        with formatter.section("Commands"):
+            formatter.write_dl([(n, COMMANDS[n][2]) for n in sorted(COMMANDS)])
+
+
+@click.group(cls=LazyGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="facerender")
+def cli() -> None:
+    """facerender: build facial expressions with the Algebra of Facial Expressions and render them.
+
+    \b
+    Examples:
+      facerender render joy -o joy.png
+      facerender render --faps open_jaw=600 -o open.png
+      facerender eval "2 * smile"
+    """
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: run the command, turning the project's own errors into one line and exit code 1."""
+    try:
+        cli.main(args=argv, prog_name="facerender", standalone_mode=False)
+    except click.exceptions.Abort:
+        click.echo("Aborted.", err=True)
+        return 130
+    except click.ClickException as exc:
+        exc.show()
+        return exc.exit_code
+    except FacerenderError as exc:
+        click.echo(f"facerender: error: {exc}", err=True)
+        return 1
+    except click.exceptions.Exit as exc:
+        return exc.exit_code
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
