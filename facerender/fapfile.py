@@ -1,0 +1,275 @@
+"""MPEG-4 ASCII ``.fap`` streams: a tolerant reader and a strict writer.
+
+The reader accepts what real players write (``shared/reference/fap_format.md``): ``#`` comments and
+blank lines anywhere, any whitespace, CRLF, 68- or 69-column masks, decimal values, multi-token
+names, FAP 1/2 as standard sub-fields or as Greta's single value. What it cannot read exactly it
+reports with file, line and column: an error when the frame cannot be recovered, a
+``FapFileWarning`` when it can. The writer emits only the plain standard form.
+"""
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import FacerenderError
+from .faps import N_FAPS
+
+MASK_COLUMNS = 68
+HIGH_LEVEL_FIELDS = {1: 4, 2: 6}  # standard sub-field counts of FAP 1 (viseme) and FAP 2 (expression)
+
+
+class FapFileError(FacerenderError, ValueError):
+    """A .fap file that cannot be read; the message names the file, line and column."""
+
+
+class FapFileWarning(UserWarning):
+    """Something in a .fap file was recovered from (e.g. a short data line); names file and line."""
+
+
+@dataclass(frozen=True)
+class FapStream:
+    """A decoded .fap stream.
+
+    ``values`` is ``(N, 66)`` int64 (FAP 3..68), after the unset-FAP policy was applied;
+    ``mask`` is ``(N, 66)`` bool, True where the file set the FAP in that frame. ``viseme`` and
+    ``expression`` hold the FAP 1 / FAP 2 fields per frame (``-1`` where not set).
+    """
+
+    values: np.ndarray
+    mask: np.ndarray
+    fps: float
+    name: str = "facerender"
+    version: str = "2.1"
+    frame_numbers: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    viseme: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), dtype=np.int64))
+    expression: np.ndarray = field(default_factory=lambda: np.zeros((0, 6), dtype=np.int64))
+
+    @property
+    def n_frames(self) -> int:
+        return int(self.values.shape[0])
+
+    @property
+    def duration(self) -> float:
+        """Seconds covered by the stream at its frame rate."""
+        return self.n_frames / self.fps
+
+
+class _Lines:
+    """Significant lines of a file with their 1-based line numbers (comments and blanks dropped)."""
+
+    def __init__(self, text: str):
+        self.items: list[tuple[int, list[str], list[int]]] = []
+        for no, raw in enumerate(text.splitlines(), start=1):
+            stripped = raw.strip()
+            if not stripped or stripped.startswith("#"):
+                continue
+            tokens, cols, col = [], [], 0
+            for part in raw.replace("\t", " ").split(" "):
+                if part:
+                    tokens.append(part)
+                    cols.append(col + 1)
+                col += len(part) + 1
+            self.items.append((no, tokens, cols))
+
+
+def _number(token: str, where: str) -> float:
+    try:
+        value = float(token)
+    except ValueError:
+        raise FapFileError(f"{where}: expected a number, found {token!r}") from None
+    if not math.isfinite(value):
+        raise FapFileError(f"{where}: value {token!r} is not finite")
+    return value
+
+
+def read_fap(
+    path: str | os.PathLike,
+    *,
+    unset: str = "hold",
+    high_level: str = "auto",
+) -> FapStream:
+    """Read a .fap file into a ``FapStream``.
+
+    ``unset`` says what a FAP whose mask bit is 0 does in a frame: ``"hold"`` keeps its previous
+    value (the standard's decoder behaviour, VREng), ``"reset"`` returns it to 0 (Xface).
+    ``high_level`` is the layout of FAP 1/2 in data lines: ``"standard"`` (4 and 6 sub-fields),
+    ``"greta"`` (one value each) or ``"auto"`` (decided per frame from the token count).
+    """
+    if unset not in ("hold", "reset"):
+        raise FapFileError(f"unset must be 'hold' or 'reset', not {unset!r}")
+    if high_level not in ("auto", "standard", "greta"):
+        raise FapFileError(f"high_level must be 'auto', 'standard' or 'greta', not {high_level!r}")
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise FapFileError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        text = raw.decode("ascii")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise FapFileError(f"{path}:{line}: not an ASCII .fap file (byte 0x{raw[exc.start]:02x})") from None
+    return parse_fap(text, source=str(path), unset=unset, high_level=high_level)
+
+
+def parse_fap(text: str, *, source: str = "<string>", unset: str = "hold", high_level: str = "auto") -> FapStream:
+    """Parse the text of a .fap file (see ``read_fap`` for the options)."""
+    lines = _Lines(text).items
+    if not lines:
+        raise FapFileError(f"{source}: empty file (no header line)")
+    version, name, fps, declared = _parse_header(lines[0], source)
+    body = lines[1:]
+    if len(body) % 2:
+        no = body[-1][0]
+        warnings.warn(FapFileWarning(f"{source}:{no}: mask line without a data line; last frame dropped"), stacklevel=2)
+        body = body[:-1]
+    n = len(body) // 2
+    values = np.zeros((n, N_FAPS), dtype=np.int64)
+    mask = np.zeros((n, N_FAPS), dtype=bool)
+    frame_numbers = np.zeros(n, dtype=np.int64)
+    viseme = np.full((n, 4), -1, dtype=np.int64)
+    expression = np.full((n, 6), -1, dtype=np.int64)
+    previous = np.zeros(N_FAPS, dtype=np.int64)
+    for k in range(n):
+        bits = _parse_mask(body[2 * k], source)
+        row, hl = _parse_data(body[2 * k + 1], bits, source, high_level)
+        frame_numbers[k] = row[0]
+        given = np.flatnonzero(bits[2:])[: row[1].size]  # FAPs that got a value in this frame
+        frame = previous.copy() if unset == "hold" else np.zeros(N_FAPS, dtype=np.int64)
+        frame[given] = row[1]
+        values[k], previous = frame, frame
+        mask[k, given] = True
+        if 1 in hl:
+            viseme[k, : len(hl[1])] = hl[1]
+        if 2 in hl:
+            expression[k, : len(hl[2])] = hl[2]
+    for f, fields, label in ((1, viseme, "viseme"), (2, expression, "expression")):
+        used = int((fields[:, 0] >= 0).sum())
+        if used:
+            warnings.warn(
+                FapFileWarning(
+                    f"{source}: FAP {f} ({label}) is set in {used} frame(s); its fields are kept in "
+                    f"stream.{label} but high-level FAPs are not rendered (the low-level FAPs of those frames are)"
+                ),
+                stacklevel=2,
+            )
+    if declared is not None and declared != n:
+        warnings.warn(
+            FapFileWarning(f"{source}:{lines[0][0]}: header says {declared} frames, the file has {n}"), stacklevel=2
+        )
+    return FapStream(values, mask, fps, name, version, frame_numbers, viseme, expression)
+
+
+def _parse_header(line: tuple[int, list[str], list[int]], source: str) -> tuple[str, str, float, int | None]:
+    no, tokens, cols = line
+    if len(tokens) < 3:
+        raise FapFileError(
+            f"{source}:{no}: header must be '<version> <name> <frame rate> <number of frames>', found {' '.join(tokens)!r}"
+        )
+    version = tokens[0]
+    # Names with spaces occur (Greta), so the rate and count are the last two tokens.
+    fps = _number(tokens[-2], f"{source}:{no}:{cols[-2]} (frame rate)")
+    if fps <= 0:
+        raise FapFileError(f"{source}:{no}:{cols[-2]}: frame rate must be positive, found {tokens[-2]}")
+    count = _number(tokens[-1], f"{source}:{no}:{cols[-1]} (number of frames)")
+    if count < 0 or count != int(count):
+        raise FapFileError(f"{source}:{no}:{cols[-1]}: number of frames must be a whole number >= 0, found {tokens[-1]}")
+    name = " ".join(tokens[1:-2]) or "unnamed"
+    return version, name, fps, int(count)
+
+
+def _parse_mask(line: tuple[int, list[str], list[int]], source: str) -> list[int]:
+    no, tokens, cols = line
+    if len(tokens) == MASK_COLUMNS + 1 and tokens[-1] == "0":
+        tokens, cols = tokens[:-1], cols[:-1]  # Greta writes a 69th, always-zero column
+    if len(tokens) != MASK_COLUMNS:
+        raise FapFileError(f"{source}:{no}: a mask line needs 68 values of 0 or 1, found {len(tokens)}")
+    bits = []
+    for tok, col in zip(tokens, cols):
+        if tok not in ("0", "1"):
+            raise FapFileError(f"{source}:{no}:{col}: mask values must be 0 or 1, found {tok!r}")
+        bits.append(int(tok))
+    return bits
+
+
+def _parse_data(line, bits, source, high_level):
+    """One data line -> ((frame number, values of the set low-level FAPs), {1: [...], 2: [...]})."""
+    no, tokens, cols = line
+    n_low = sum(bits[2:])
+    hl_set = [f for f in (1, 2) if bits[f - 1]]
+    n_standard = n_low + sum(HIGH_LEVEL_FIELDS[f] for f in hl_set)
+    n_greta = n_low + len(hl_set)
+    got = len(tokens) - 1
+    layout = high_level
+    if layout == "auto":
+        layout = "standard" if got == n_standard or not hl_set else "greta" if got == n_greta else "standard"
+    wanted = n_standard if layout == "standard" else n_greta
+    numbers = [_number(t, f"{source}:{no}:{c}") for t, c in zip(tokens, cols)]
+    if not numbers:
+        raise FapFileError(f"{source}:{no}: empty data line")
+    frame_no = numbers[0]
+    if frame_no != int(frame_no):
+        raise FapFileError(f"{source}:{no}:{cols[0]}: frame number must be a whole number, found {tokens[0]}")
+    rest = numbers[1:]
+    if got != wanted:
+        warnings.warn(
+            FapFileWarning(
+                f"{source}:{no}: mask sets {wanted} values but the data line has {got}; "
+                + ("missing values are taken as unchanged" if got < wanted else "extra values are ignored")
+            ),
+            stacklevel=3,
+        )
+    hl: dict[int, list[int]] = {}
+    pos = 0
+    for f in hl_set:
+        width = HIGH_LEVEL_FIELDS[f] if layout == "standard" else 1
+        hl[f] = [int(round(x)) for x in rest[pos : pos + width]]
+        pos += width
+    # A short line fills the first set FAPs only; the caller leaves the rest unchanged.
+    low_vals = np.rint(np.array(rest[pos : pos + n_low], dtype=np.float64)).astype(np.int64)
+    return (int(frame_no), low_vals), hl
+
+
+def write_fap(path: str | os.PathLike, values, *, fps: float = 25.0, name: str | None = None, overwrite: bool = False) -> Path:
+    """Write ``values`` ((N, 66) ints, FAP 3..68) as a standard .fap file (version 2.1, all low-level FAPs set).
+
+    The file is written atomically (temporary file, then rename); an existing file is kept unless
+    ``overwrite`` is true.
+    """
+    arr = np.asarray(values)
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != N_FAPS:
+        raise FapFileError(f"values must have shape (N, 66), got {arr.shape}")
+    if not np.issubdtype(arr.dtype, np.integer):
+        if not np.all(np.isfinite(arr)) or np.any(arr != np.rint(arr)):
+            raise FapFileError("FAP values written to a .fap file must be integers")
+        arr = arr.astype(np.int64)
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
+        raise FapFileError(f"frame rate must be a positive number, not {fps!r}")
+    path = Path(path)
+    if path.exists() and not overwrite:
+        raise FapFileError(f"{path} exists; pass overwrite=True to replace it")
+    label = (name or path.name).replace(" ", "_") or "facerender"
+    mask_line = " ".join(["0", "0"] + ["1"] * N_FAPS)
+    rate = f"{fps:g}"
+    out = [f"2.1 {label} {rate} {arr.shape[0]}"]
+    for k, row in enumerate(arr):
+        out.append(mask_line)
+        out.append(" ".join([str(k)] + [str(int(v)) for v in row]))
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent or ".")
+    try:
+        with os.fdopen(fd, "w", newline="\n") as fh:
+            fh.write("\n".join(out) + "\n")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path

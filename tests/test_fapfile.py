@@ -1,0 +1,132 @@
+"""The .fap reader tolerates what real players write and reports what it cannot read, with line and column."""
+import warnings
+
+import numpy as np
+import pytest
+
+from facerender import faps
+from facerender.errors import FacerenderError
+from facerender.fapfile import FapFileError, FapFileWarning, parse_fap, read_fap, write_fap
+
+
+def mask(*fap_numbers, columns=68):
+    bits = ["0"] * columns
+    for n in fap_numbers:
+        bits[n - 1] = "1"
+    return " ".join(bits)
+
+
+CORNERS = mask(12, 13)
+
+
+def test_minimal_example_from_the_format_notes():
+    text = f"# joy apex\n2.1 example 25 2\n{CORNERS}\n0 0 0\n{CORNERS}\n1 150 150\n"
+    s = parse_fap(text)
+    assert s.n_frames == 2 and s.fps == 25 and s.name == "example"
+    assert s.values[1, faps.index("raise_l_cornerlip")] == 150
+    assert s.values[1, faps.index("raise_r_cornerlip")] == 150
+    assert s.values[1].sum() == 300
+    assert s.mask[1].sum() == 2
+
+
+def test_real_world_quirks_crlf_tabs_trailing_spaces_backslash_names_blank_lines_comments():
+    text = (
+        "2.1 C:\\Users\\someone\\files\\TempFile 25 2 \r\n"
+        f"{CORNERS} \r\n"
+        "0\t10\t-20 \r\n"
+        "\r\n"
+        "# a comment between frames\r\n"
+        f"{CORNERS} \r\n"
+        "1 12.6 -3"  # decimals, and no final newline
+    )
+    s = parse_fap(text)
+    assert s.name == "C:\\Users\\someone\\files\\TempFile"
+    np.testing.assert_array_equal(s.values[:, faps.index(12)], [10, 13])
+    np.testing.assert_array_equal(s.values[:, faps.index(13)], [-20, -3])
+
+
+def test_greta_69_column_masks_and_names_with_spaces():
+    text = f"2.1 my request.fap 25 1\n{mask(3, columns=69)}\n0 400\n"
+    s = parse_fap(text)
+    assert s.name == "my request.fap"
+    assert s.values[0, faps.index("open_jaw")] == 400
+
+
+def test_high_level_faps_standard_and_greta_layouts():
+    standard = f"2.1 x 25 1\n{mask(1, 3)}\n0 1 2 30 0 100\n"
+    with pytest.warns(FapFileWarning, match="high-level FAPs are not rendered"):
+        s = parse_fap(standard)
+    assert list(s.viseme[0]) == [1, 2, 30, 0] and s.values[0, 0] == 100
+    greta = f"2.1 x 25 1\n{mask(1, 3)}\n0 5 100\n"
+    with pytest.warns(FapFileWarning, match=r"FAP 1 \(viseme\) is set in 1 frame"):
+        g = parse_fap(greta)
+    assert g.viseme[0, 0] == 5 and g.values[0, 0] == 100
+
+
+def test_unset_policy_hold_versus_reset():
+    text = f"2.1 x 25 2\n{mask(19)}\n0 512\n{mask()}\n1\n"
+    assert parse_fap(text, unset="hold").values[1, faps.index(19)] == 512
+    assert parse_fap(text, unset="reset").values[1, faps.index(19)] == 0
+
+
+def test_short_data_line_warns_with_line_number_and_keeps_rest():
+    text = f"2.1 x 25 1\n{mask(3, 4, 5)}\n0 100 7\n"
+    with pytest.warns(FapFileWarning, match=r"<string>:3: mask sets 3 values but the data line has 2"):
+        s = parse_fap(text)
+    assert s.values[0, 0] == 100 and s.values[0, 1] == 7 and s.values[0, 2] == 0
+
+
+def test_frame_count_mismatch_warns():
+    with pytest.warns(FapFileWarning, match="header says 5 frames, the file has 1"):
+        parse_fap(f"2.1 x 25 5\n{CORNERS}\n0 1 1\n")
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("", "empty file"),
+        ("2.1 x\n", "header must be"),
+        ("2.1 x 0 1\n", r"1:\d+: frame rate must be positive"),
+        ("2.1 x 25 1.5\n", "number of frames must be a whole number"),
+        (f"2.1 x 25 1\n{mask(3)} 1 1\n0 1\n", "2: a mask line needs 68 values"),
+        (f"2.1 x 25 1\n{mask(3).replace('1', '2', 1)}\n0 1\n", "2:5: mask values must be 0 or 1"),
+        (f"2.1 x 25 1\n{mask(3)}\n0 abc\n", "3:3: expected a number, found 'abc'"),
+        (f"2.1 x 25 1\n{mask(3)}\n0 nan\n", "3:3: value 'nan' is not finite"),
+    ],
+)
+def test_unreadable_input_names_line_and_column(text, message):
+    with pytest.raises(FapFileError, match=message):
+        parse_fap(text)
+
+
+def test_read_missing_and_binary_files(tmp_path):
+    with pytest.raises(FacerenderError, match="cannot read"):
+        read_fap(tmp_path / "nope.fap")
+    bad = tmp_path / "bad.fap"
+    bad.write_bytes(b"2.1 x 25 1\n\xff\xfe\n")
+    with pytest.raises(FapFileError, match=r"bad.fap:2: not an ASCII"):
+        read_fap(bad)
+
+
+def test_write_then_read_round_trip_and_no_silent_overwrite(tmp_path):
+    rng = np.random.default_rng(0)
+    values = rng.integers(-500, 500, size=(7, 66))
+    path = write_fap(tmp_path / "out.fap", values, fps=30, name="round trip")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the writer's output must read back without any warning
+        s = read_fap(path)
+    np.testing.assert_array_equal(s.values, values)
+    assert s.fps == 30 and s.name == "round_trip" and s.mask.all()
+    with pytest.raises(FapFileError, match="exists"):
+        write_fap(path, values)
+    write_fap(path, values[:2], overwrite=True)
+    assert read_fap(path).n_frames == 2
+
+
+def test_writer_rejects_bad_values(tmp_path):
+    with pytest.raises(FapFileError, match=r"shape \(N, 66\)"):
+        write_fap(tmp_path / "a.fap", np.zeros((2, 65), dtype=int))
+    with pytest.raises(FapFileError, match="integers"):
+        write_fap(tmp_path / "a.fap", np.full((1, 66), 0.5))
+    with pytest.raises(FapFileError, match="frame rate"):
+        write_fap(tmp_path / "a.fap", np.zeros((1, 66), dtype=int), fps=0)
