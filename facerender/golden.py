@@ -1,0 +1,571 @@
+"""Golden-image regression: two-tier comparison of renders and the on-disk golden store.
+
+Tier 1 is an exact hash of the RGB pixel array, valid when the renderer signature (GL renderer, library
+versions, backend) matches the one recorded with the golden. Tier 2 is for everything else (another
+machine, another CPU feature set) and for diagnosing any failure: the Gaussian-weighted SSIM map of
+scikit-image on the face's bounding box, judged on its *minimum* and on the count of pixels off by more
+than a tolerance; the mean SSIM is reported but never gates (it barely moves for a small local change).
+
+A golden is ``ROOT/NAME.png`` plus ``ROOT/NAME.json`` (the inputs that made it, the model hash, the
+renderer signature and the pixel hash). Only :meth:`GoldenStore.save` writes one, and only the
+explicit update paths (``pytest --golden-update``, ``facerender golden update``) call it.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import os
+import re
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Iterator, Mapping
+
+import numpy as np
+
+from . import __version__
+from .errors import FacerenderError
+
+DEFAULT_ROOT = "golden_images"
+SIDECAR_VERSION = 1
+
+
+# --------------------------------------------------------------------------------------------- errors
+class GoldenError(FacerenderError):
+    """Base class of the golden-image errors."""
+
+
+class ImageFormatError(GoldenError, ValueError):
+    """An image that is not an (H, W, 3) uint8 array, or two images of different shapes."""
+
+
+class NotAFaceRenderError(GoldenError, ValueError):
+    """An image without a uniform background around a face-sized foreground (blank, noise, a photo)."""
+
+
+class GoldenFileError(GoldenError, OSError):
+    """A golden PNG or sidecar that is unreadable, malformed, or does not match its recorded hash."""
+
+
+class GoldenMissingError(GoldenError, LookupError):
+    """No golden of that name in the store; the message names the command that creates it."""
+
+
+# ------------------------------------------------------------------------------------------ thresholds
+@dataclass(frozen=True)
+class Thresholds:
+    """Tier-2 pass criteria: SSIM-map minimum, and how many pixels may differ by more than ``pixel_tol``.
+
+    Defaults were chosen from measurements on the 256 px goldens (see docs/figures.md, "Thresholds"):
+    a different llvmpipe CPU feature set leaves the images pixel-identical or nearly so, while the
+    smallest FAP step we claim to catch drops the SSIM-map minimum well below ``ssim_min``.
+    """
+
+    ssim_min: float = 0.98
+    max_bad_pixels: int = 8
+    pixel_tol: int = 2  # a pixel is "bad" when some channel is off by more than this (out of 255)
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.ssim_min <= 1.0:
+            raise GoldenError(f"ssim_min must be in (0, 1], got {self.ssim_min}")
+        if self.max_bad_pixels < 0 or self.pixel_tol < 0:
+            raise GoldenError("max_bad_pixels and pixel_tol must be >= 0")
+
+
+# --------------------------------------------------------------------------------------------- images
+SSIM_SIGMA = 1.5
+SSIM_RADIUS = int(3.5 * SSIM_SIGMA + 0.5)  # skimage's Gaussian window radius for sigma 1.5 (11 taps)
+BBOX_PAD = 2 * SSIM_RADIUS + 4  # padding around the face so the whole SSIM window sees background
+MIN_SIDE = 2 * SSIM_RADIUS + 1
+
+
+def check_image(image: Any, what: str = "image") -> np.ndarray:
+    """Return ``image`` as a C-contiguous (H, W, 3) uint8 array, or raise ImageFormatError saying why."""
+    if not isinstance(image, np.ndarray):
+        raise ImageFormatError(f"{what} must be a numpy array, got {type(image).__name__}")
+    if image.dtype != np.uint8:
+        raise ImageFormatError(f"{what} must have dtype uint8 (0..255), got {image.dtype}")
+    if image.ndim != 3 or image.shape[2] != 3:
+        raise ImageFormatError(f"{what} must have shape (H, W, 3) (RGB), got {image.shape}")
+    if min(image.shape[:2]) < MIN_SIDE:
+        raise ImageFormatError(f"{what} is {image.shape[1]}x{image.shape[0]} px; the SSIM window needs at least "
+                               f"{MIN_SIDE} px per side")
+    return np.ascontiguousarray(image)
+
+
+def pixel_hash(image: np.ndarray) -> str:
+    """SHA-256 of the pixel array, including its shape (so a transposed image never collides)."""
+    img = check_image(image)
+    h = hashlib.sha256(f"{img.shape[0]}x{img.shape[1]}x{img.shape[2]}:".encode())
+    h.update(img.tobytes())
+    return "sha256:" + h.hexdigest()
+
+
+def background_colour(image: np.ndarray, what: str = "image") -> np.ndarray:
+    """The background: the commonest colour on the image border, which must cover most of that border.
+
+    A face render has a uniform background around the head (the neck may reach the bottom edge); an
+    image without one is not something this comparison is meant for.
+    """
+    border = np.concatenate([image[0], image[-1], image[1:-1, 0], image[1:-1, -1]])
+    colours, counts = np.unique(border, axis=0, return_counts=True)
+    best = int(np.argmax(counts))
+    if counts[best] < 0.5 * len(border):
+        raise NotAFaceRenderError(f"{what} is not a face render: no uniform background colour on its border "
+                                  f"(the commonest border colour covers {100 * counts[best] / len(border):.0f}%)")
+    return colours[best]
+
+
+def foreground_mask(image: np.ndarray, what: str = "image") -> np.ndarray:
+    """(H, W) bool: pixels that differ from the background colour; raises if the image is blank."""
+    mask = np.any(image != background_colour(image, what), axis=-1)
+    frac = mask.mean()
+    if frac < 0.005:
+        raise NotAFaceRenderError(f"{what} is not a face render: it is blank (only {mask.sum()} non-background "
+                                  f"pixels)")
+    return mask
+
+
+def face_bbox(actual: np.ndarray, expected: np.ndarray, pad: int = BBOX_PAD) -> tuple[int, int, int, int]:
+    """(top, left, bottom, right), bottom/right exclusive: the union of both foregrounds, padded, clipped."""
+    mask = foreground_mask(actual, "actual image") | foreground_mask(expected, "expected image")
+    rows = np.flatnonzero(mask.any(axis=1))
+    cols = np.flatnonzero(mask.any(axis=0))
+    h, w = mask.shape
+    top, bottom = max(rows[0] - pad, 0), min(rows[-1] + 1 + pad, h)
+    left, right = max(cols[0] - pad, 0), min(cols[-1] + 1 + pad, w)
+    # SSIM needs a window's worth of pixels per side
+    if bottom - top < MIN_SIDE:
+        top, bottom = max(0, min(top, h - MIN_SIDE)), max(0, min(top, h - MIN_SIDE)) + MIN_SIDE
+    if right - left < MIN_SIDE:
+        left, right = max(0, min(left, w - MIN_SIDE)), max(0, min(left, w - MIN_SIDE)) + MIN_SIDE
+    return int(top), int(left), int(bottom), int(right)
+
+
+def ssim_map(actual: np.ndarray, expected: np.ndarray, bbox: tuple[int, int, int, int]) -> tuple[float, np.ndarray]:
+    """(mean SSIM, (h, w) SSIM map averaged over the RGB channels) on the bounding box."""
+    from skimage.metrics import structural_similarity
+
+    t, l, b, r = bbox
+    mean, full = structural_similarity(
+        actual[t:b, l:r], expected[t:b, l:r], channel_axis=-1, data_range=255, gaussian_weights=True,
+        sigma=SSIM_SIGMA, use_sample_covariance=False, full=True,
+    )
+    return float(mean), full.mean(axis=-1)
+
+
+# ---------------------------------------------------------------------------------------- comparison
+@dataclass
+class Comparison:
+    """The outcome of comparing an image with its golden; ``passed`` is the verdict, ``reason`` says why."""
+
+    passed: bool
+    tier: int
+    exact: bool
+    reason: str
+    actual_hash: str
+    expected_hash: str
+    shape: tuple[int, int, int]
+    bad_pixels: int | None = None  # pixels with some channel off by more than thresholds.pixel_tol
+    max_abs_diff: int | None = None
+    ssim_min: float | None = None
+    ssim_min_at: tuple[int, int] | None = None  # (row, col) in full-image pixels
+    ssim_mean: float | None = None  # reported, never gated on
+    bbox: tuple[int, int, int, int] | None = None
+    thresholds: Thresholds = field(default_factory=Thresholds)
+    ssim_full: np.ndarray | None = field(default=None, repr=False)  # (h, w) map on the bbox
+
+    def metrics(self) -> dict[str, Any]:
+        """JSON-ready numbers (everything but the SSIM map)."""
+        d = asdict(self)
+        d.pop("ssim_full")
+        return d
+
+    def summary(self) -> str:
+        """One line for a terminal: verdict, tier and the numbers that decided it."""
+        parts = [f"{'PASS' if self.passed else 'FAIL'} tier {self.tier}", self.reason]
+        if self.ssim_min is not None:
+            parts.append(f"ssim_min {self.ssim_min:.4f} at (row {self.ssim_min_at[0]}, col {self.ssim_min_at[1]})"
+                         f" [threshold {self.thresholds.ssim_min}], ssim_mean {self.ssim_mean:.5f}, "
+                         f"{self.bad_pixels} px off by >{self.thresholds.pixel_tol}/255 "
+                         f"[allowed {self.thresholds.max_bad_pixels}], max diff {self.max_abs_diff}")
+        return "; ".join(parts)
+
+
+def compare(
+    actual: np.ndarray,
+    expected: np.ndarray,
+    *,
+    tier: int | None = None,
+    actual_signature: Mapping[str, Any] | None = None,
+    expected_signature: Mapping[str, Any] | None = None,
+    thresholds: Thresholds | None = None,
+) -> Comparison:
+    """Compare a render with its golden.
+
+    ``tier=None`` picks tier 1 (exact hash) when both renderer signatures are given and equal, tier 2
+    otherwise; SSIM is then computed only when the hashes differ (as the verdict in tier 2, as the
+    diagnosis in tier 1). ``tier=2`` forces the SSIM measurement even for identical images.
+    Raises ImageFormatError (bad array, shape mismatch) or NotAFaceRenderError.
+    """
+    thr = thresholds or Thresholds()
+    a = check_image(actual, "actual image")
+    e = check_image(expected, "expected image")
+    if a.shape != e.shape:
+        raise ImageFormatError(f"actual image is {a.shape[1]}x{a.shape[0]} px but the expected one is "
+                               f"{e.shape[1]}x{e.shape[0]} px (render at the golden's size)")
+    requested = tier
+    if tier is None:
+        same_sig = actual_signature is not None and expected_signature is not None and \
+            dict(actual_signature) == dict(expected_signature)
+        tier = 1 if same_sig else 2
+    if tier not in (1, 2):
+        raise GoldenError(f"tier must be 1 or 2, got {tier!r}")
+    ha, he = pixel_hash(a), pixel_hash(e)
+    exact = ha == he
+    result = Comparison(passed=exact, tier=tier, exact=exact, reason="", actual_hash=ha, expected_hash=he,
+                        shape=tuple(a.shape), thresholds=thr)
+    forced = requested == 2
+    if exact and not forced:
+        # identical pixels: the verdict needs no SSIM; still check it is a face render (cheap)
+        foreground_mask(a, "actual image")
+        result.reason = "identical pixels"
+        return result
+    diff = np.abs(a.astype(np.int16) - e.astype(np.int16)).max(axis=-1)
+    result.bad_pixels = int(np.count_nonzero(diff > thr.pixel_tol))
+    result.max_abs_diff = int(diff.max())
+    result.bbox = face_bbox(a, e)
+    result.ssim_mean, result.ssim_full = ssim_map(a, e, result.bbox)
+    r, c = np.unravel_index(int(np.argmin(result.ssim_full)), result.ssim_full.shape)
+    result.ssim_min = float(result.ssim_full[r, c])
+    result.ssim_min_at = (int(r + result.bbox[0]), int(c + result.bbox[1]))
+    if tier == 1:
+        result.passed = exact
+        result.reason = "identical pixels" if exact else "pixels differ under the same renderer signature"
+        return result
+    ok_ssim = result.ssim_min >= thr.ssim_min
+    ok_px = result.bad_pixels <= thr.max_bad_pixels
+    result.passed = ok_ssim and ok_px
+    if result.passed:
+        result.reason = "identical pixels" if exact else "within tier-2 thresholds"
+    else:
+        why = []
+        if not ok_ssim:
+            why.append(f"SSIM-map minimum {result.ssim_min:.4f} < {thr.ssim_min}")
+        if not ok_px:
+            why.append(f"{result.bad_pixels} pixels off by more than {thr.pixel_tol}/255 "
+                       f"(> {thr.max_bad_pixels} allowed)")
+        result.reason = " and ".join(why)
+    return result
+
+
+# ---------------------------------------------------------------------------------------- image files
+def read_png(path: str | os.PathLike) -> np.ndarray:
+    """Read a PNG as (H, W, 3) uint8; an opaque RGBA is accepted, anything else is a GoldenFileError."""
+    from PIL import Image, UnidentifiedImageError
+
+    p = Path(path)
+    try:
+        with Image.open(p) as im:
+            im.load()
+            mode = im.mode
+            arr = np.asarray(im)
+    except FileNotFoundError:
+        raise GoldenFileError(f"{p}: no such file") from None
+    except (UnidentifiedImageError, OSError, SyntaxError) as exc:
+        raise GoldenFileError(f"{p}: not a readable image ({exc})") from None
+    if mode == "RGBA" and np.all(arr[..., 3] == 255):
+        arr = arr[..., :3]
+    elif mode != "RGB":
+        raise GoldenFileError(f"{p}: image mode {mode} is not RGB (a golden is an 8-bit RGB PNG)")
+    return np.ascontiguousarray(arr)
+
+
+def write_png(path: str | os.PathLike, image: np.ndarray) -> None:
+    """Write an (H, W, 3) uint8 array as a PNG (deterministic bytes: no timestamps, fixed compression)."""
+    from PIL import Image
+
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    tmp = p.with_name(p.name + ".tmp")
+    Image.fromarray(check_image(image)).save(tmp, format="PNG", optimize=False, compress_level=9)
+    os.replace(tmp, p)
+
+
+# -------------------------------------------------------------------------------------------- the store
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.\-]*(/[A-Za-z0-9][A-Za-z0-9_.\-]*)*$")
+
+
+def check_name(name: str) -> str:
+    """A golden name: path segments of letters, digits, '_', '-', '.', joined by '/' (no '..')."""
+    if not isinstance(name, str) or not _NAME.match(name) or ".." in name or name.endswith((".png", ".json")):
+        raise GoldenError(f"bad golden name {name!r}: use letters, digits, '_', '-', '.' and '/' between "
+                          f"folders, without a file extension")
+    return name
+
+
+@dataclass(frozen=True)
+class Golden:
+    """A golden loaded from the store: its pixels and its sidecar metadata."""
+
+    name: str
+    image: np.ndarray
+    meta: dict[str, Any]
+
+    @property
+    def signature(self) -> dict[str, Any] | None:
+        return self.meta.get("renderer_signature")
+
+    @property
+    def inputs(self) -> dict[str, Any]:
+        return self.meta.get("inputs") or {}
+
+
+class GoldenStore:
+    """The goldens under one root folder: ``NAME.png`` with a ``NAME.json`` sidecar each."""
+
+    def __init__(self, root: str | os.PathLike = DEFAULT_ROOT):
+        self.root = Path(root)
+
+    def png_path(self, name: str) -> Path:
+        return self.root / f"{check_name(name)}.png"
+
+    def json_path(self, name: str) -> Path:
+        return self.root / f"{check_name(name)}.json"
+
+    def exists(self, name: str) -> bool:
+        return self.png_path(name).is_file() and self.json_path(name).is_file()
+
+    def names(self) -> list[str]:
+        """Every golden in the store (sidecar present), sorted."""
+        if not self.root.is_dir():
+            return []
+        out = []
+        for js in self.root.rglob("*.json"):
+            rel = js.relative_to(self.root).with_suffix("").as_posix()
+            if _NAME.match(rel) and js.with_suffix(".png").is_file():
+                out.append(rel)
+        return sorted(out)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.names())
+
+    def read_meta(self, name: str) -> dict[str, Any]:
+        """The sidecar of a golden, validated (GoldenMissingError if absent, GoldenFileError if bad)."""
+        js = self.json_path(name)
+        if not js.is_file():
+            raise GoldenMissingError(f"no golden {name!r} in {self.root}/ ({js.name} not found)")
+        try:
+            meta = json.loads(js.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as exc:
+            raise GoldenFileError(f"{js}: line {exc.lineno}, column {exc.colno}: not valid JSON ({exc.msg})") from None
+        except OSError as exc:
+            raise GoldenFileError(f"{js}: cannot read ({exc})") from None
+        if not isinstance(meta, dict) or "pixel_hash" not in meta:
+            raise GoldenFileError(f"{js}: not a golden sidecar (no 'pixel_hash' field)")
+        return meta
+
+    def load(self, name: str) -> Golden:
+        """Load a golden; the PNG must match the pixel hash its sidecar records."""
+        meta = self.read_meta(name)
+        png = self.png_path(name)
+        if not png.is_file():
+            raise GoldenMissingError(f"no golden {name!r} in {self.root}/ ({png.name} not found)")
+        image = read_png(png)
+        got = pixel_hash(image)
+        if got != meta["pixel_hash"]:
+            raise GoldenFileError(f"{png}: pixels do not match the hash recorded in {png.with_suffix('.json').name} "
+                                  f"({got[:19]}... vs {str(meta['pixel_hash'])[:19]}...): the PNG was edited or "
+                                  f"the pair is out of step; update the golden")
+        return Golden(name, image, meta)
+
+    def save(self, name: str, image: np.ndarray, *, inputs: Mapping[str, Any] | None = None,
+             renderer_signature: Mapping[str, Any] | None = None, model_hash: str | None = None) -> Path:
+        """Write (or overwrite) a golden and its sidecar. Call only from an explicit update command."""
+        img = check_image(image, f"golden {name!r}")
+        foreground_mask(img, f"golden {name!r}")
+        meta = {
+            "format": SIDECAR_VERSION,
+            "name": check_name(name),
+            "inputs": dict(inputs or {}),
+            "size": [int(img.shape[1]), int(img.shape[0])],
+            "model_hash": model_hash,
+            "renderer_signature": dict(renderer_signature) if renderer_signature is not None else None,
+            "pixel_hash": pixel_hash(img),
+            "facerender_version": __version__,
+            "written": _dt.datetime.now(_dt.timezone.utc).replace(microsecond=0).isoformat(),
+        }
+        write_png(self.png_path(name), img)
+        js = self.json_path(name)
+        tmp = js.with_name(js.name + ".tmp")
+        tmp.write_text(json.dumps(meta, indent=2, sort_keys=True, default=_json_default) + "\n", encoding="utf-8")
+        os.replace(tmp, js)
+        return self.png_path(name)
+
+    def is_current(self, name: str, image: np.ndarray, *, inputs: Mapping[str, Any] | None = None,
+                   renderer_signature: Mapping[str, Any] | None = None) -> bool:
+        """True when the stored golden already has these pixels, inputs and signature (no rewrite needed)."""
+        if not self.exists(name):
+            return False
+        try:
+            meta = self.read_meta(name)
+        except GoldenFileError:
+            return False
+        sig = dict(renderer_signature) if renderer_signature is not None else None
+        return (meta.get("pixel_hash") == pixel_hash(image) and meta.get("renderer_signature") == sig
+                and meta.get("inputs") == json.loads(json.dumps(dict(inputs or {}), default=_json_default)))
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.floating):
+        return float(obj)
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+# ------------------------------------------------------------------------------------ failure artefacts
+def diff_image(actual: np.ndarray, expected: np.ndarray, gain: int = 10) -> np.ndarray:
+    """The absolute difference amplified ``gain`` times (clipped), on a grey copy of the expected image.
+
+    Pixels that differ show pink to red over a faded expected image, so even a one-level change shows.
+    """
+    d = np.abs(actual.astype(np.int16) - expected.astype(np.int16)).max(axis=-1)
+    amp = np.clip(d.astype(np.int32) * gain, 0, 255).astype(np.uint8)
+    grey = expected.mean(axis=-1)
+    base = (170 + grey / 255.0 * 85).astype(np.uint8)  # faded context, 170..255
+    out = np.stack([base, base, base], axis=-1)
+    hit = d > 0
+    out[hit] = np.stack([np.full(hit.sum(), 255, np.uint8), 255 - amp[hit], 255 - amp[hit]], axis=-1)
+    return out
+
+
+def ssim_heatmap(comparison: Comparison) -> np.ndarray:
+    """The SSIM map as an RGB heatmap over the full image: white = 1 (same), through yellow to dark red.
+
+    The colour scale is stretched to the range [min(ssim_min, threshold), 1] so a near-threshold dip shows.
+    """
+    h, w = comparison.shape[:2]
+    out = np.full((h, w, 3), 255, np.uint8)
+    if comparison.ssim_full is None or comparison.bbox is None:
+        return out
+    lo = min(comparison.ssim_min, comparison.thresholds.ssim_min) - 1e-6
+    x = np.clip((1.0 - comparison.ssim_full) / max(1.0 - lo, 1e-6), 0.0, 1.0)  # 0 = same, 1 = worst
+    # white -> yellow -> red -> dark red
+    r = np.where(x < 0.66, 255, 255 - (x - 0.66) / 0.34 * 127)
+    g = np.where(x < 0.33, 255, np.clip(255 - (x - 0.33) / 0.33 * 255, 0, 255))
+    b = np.clip(255 - x / 0.33 * 255, 0, 255)
+    t, l, bt, rt = comparison.bbox
+    out[t:bt, l:rt] = np.stack([r, g, b], axis=-1).astype(np.uint8)
+    return out
+
+
+def write_failure(folder: str | os.PathLike, name: str, actual: np.ndarray, expected: np.ndarray | None,
+                  comparison: Comparison | None, extra: Mapping[str, Any] | None = None) -> Path:
+    """Write expected.png, actual.png, diff.png, ssim_map.png and metrics.json into ``folder/NAME/``."""
+    d = Path(folder) / check_name(name)
+    d.mkdir(parents=True, exist_ok=True)
+    write_png(d / "actual.png", check_image(actual))
+    metrics: dict[str, Any] = {"name": name}
+    if expected is not None:
+        write_png(d / "expected.png", expected)
+        if expected.shape == actual.shape:
+            write_png(d / "diff.png", diff_image(actual, expected))
+    if comparison is not None:
+        write_png(d / "ssim_map.png", ssim_heatmap(comparison))
+        metrics.update(comparison.metrics())
+    metrics.update(extra or {})
+    (d / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True, default=_json_default) + "\n",
+                                    encoding="utf-8")
+    return d
+
+
+# ------------------------------------------------------------------ rendering goldens from their inputs
+RENDER_DEFAULTS = {"view": "front", "size": 256, "background": "white"}
+
+
+def render_inputs(what: Any, *, view: str = "front", size: int = 256, background: str = "white") -> dict[str, Any]:
+    """The sidecar ``inputs`` for a facerender render: an expression sentence or the non-zero FAP values.
+
+    ``what`` is an expression sentence (str), a FacialState, or a mapping {FAP name or number: value}.
+    """
+    from . import faps
+
+    inputs: dict[str, Any] = {"kind": "render"}
+    if isinstance(what, str):
+        inputs["expression"] = what
+    elif isinstance(what, Mapping):
+        inputs["faps"] = {faps.get(k).name: int(v) for k, v in what.items() if int(v) != 0}
+    else:
+        values = _state_values(what)
+        inputs["faps"] = {name: int(v) for name, v in zip(faps.names(), values) if int(v) != 0}
+    inputs.update(view=view, size=int(size), background=background)
+    return inputs
+
+
+def _state_values(state: Any) -> np.ndarray:
+    values = getattr(state, "values", state)
+    arr = np.asarray(values)
+    if arr.shape != (66,):
+        raise GoldenError(f"cannot record the inputs of a {type(state).__name__}: expected a FacialState, an "
+                          f"expression sentence or a {{FAP: value}} mapping")
+    return arr
+
+
+def state_from_inputs(inputs: Mapping[str, Any]) -> Any:
+    """The FacialState a sidecar's inputs describe (expression sentence or FAP values)."""
+    from . import faps
+    from .algebra import FacialState
+
+    if "expression" in inputs:
+        from .language import evaluate
+
+        return evaluate(inputs["expression"])
+    if "faps" in inputs:
+        values = np.zeros(faps.N_FAPS, dtype=np.int64)
+        for key, v in dict(inputs["faps"]).items():
+            values[faps.index(key)] = int(v)
+        return FacialState(values)
+    raise GoldenError("the golden's inputs name neither an expression nor FAP values")
+
+
+def render_from_inputs(inputs: Mapping[str, Any]) -> np.ndarray:
+    """Re-create a golden's image from its recorded inputs (a render, or one of the paper's figures)."""
+    kind = inputs.get("kind", "render")
+    if kind == "figure":
+        from .figures import make_figure
+
+        return make_figure(inputs["figure"], panel_size=int(inputs.get("panel_size", 256)))
+    if kind != "render":
+        raise GoldenError(f"the golden's inputs are of unknown kind {kind!r} (known: render, figure)")
+    from .render import render
+
+    opts = {**RENDER_DEFAULTS, **{k: inputs[k] for k in RENDER_DEFAULTS if k in inputs}}
+    return render(state_from_inputs(inputs), size=int(opts["size"]), view=opts["view"],
+                  background=opts["background"])
+
+
+def current_signature() -> dict[str, Any]:
+    """The renderer signature of this process (GL renderer and version, library versions, backend)."""
+    from .render import renderer_signature
+
+    return dict(renderer_signature())
+
+
+def current_model_hash() -> str | None:
+    """SHA-256 over the default face model's vertices, faces and colours (None if it cannot be built)."""
+    from .face.model import FaceModel
+
+    model = FaceModel.default()
+    h = hashlib.sha256()
+    for attr in ("vertices", "faces", "colors", "colours", "vertex_colors"):
+        arr = getattr(model, attr, None)
+        if arr is not None:
+            a = np.ascontiguousarray(arr)
+            h.update(f"{attr}:{a.dtype}:{a.shape}:".encode())
+            h.update(a.tobytes())
+    return "sha256:" + h.hexdigest()
