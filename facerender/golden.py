@@ -488,16 +488,19 @@ def write_failure(folder: str | os.PathLike, name: str, actual: np.ndarray, expe
 RENDER_DEFAULTS = {"view": "front", "size": 256, "background": "white"}
 
 
-def render_inputs(what: Any, *, view: str = "front", size: int = 256, background: str = "white") -> dict[str, Any]:
+def render_inputs(what: Any, *, view: str = "front", size: int = 256, background: str = "white",
+                  on_range: str = "error") -> dict[str, Any]:
     """The sidecar ``inputs`` for a facerender render: an expression sentence or the non-zero FAP values.
 
-    ``what`` is an expression sentence (str), a FacialState, or a mapping {FAP name or number: value}.
+    ``what`` is an expression sentence (str), a FacialState, or a mapping {FAP name or number: value};
+    ``on_range`` is the range policy a sentence is evaluated with (error, clip, allow).
     """
     from . import faps
 
     inputs: dict[str, Any] = {"kind": "render"}
     if isinstance(what, str):
         inputs["expression"] = what
+        inputs["on_range"] = on_range
     elif isinstance(what, Mapping):
         inputs["faps"] = {faps.get(k).name: int(v) for k, v in what.items() if int(v) != 0}
     else:
@@ -524,7 +527,7 @@ def state_from_inputs(inputs: Mapping[str, Any]) -> Any:
     if "expression" in inputs:
         from .language import evaluate
 
-        return evaluate(inputs["expression"])
+        return evaluate(inputs["expression"], on_range=inputs.get("on_range", "error"))
     if "faps" in inputs:
         values = np.zeros(faps.N_FAPS, dtype=np.int64)
         for key, v in dict(inputs["faps"]).items():

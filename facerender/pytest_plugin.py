@@ -189,13 +189,13 @@ class GoldenFixture:
         pytest.fail(msg, pytrace=False)
 
     def render(self, name: str, what: Any, *, view: str = "front", size: int = 256, background: str = "white",
-               thresholds: G.Thresholds | None = None, tier: int | None = None) -> G.Comparison | None:
+               on_range: str = "error", thresholds: G.Thresholds | None = None, tier: int | None = None) -> G.Comparison | None:
         """Render ``what`` (an expression sentence, a FacialState or {FAP: value}) and check it.
 
         The inputs, the face model hash and the renderer signature are recorded in the sidecar, so
         ``facerender golden update`` can re-render the golden outside pytest.
         """
-        inputs = G.render_inputs(what, view=view, size=size, background=background)
+        inputs = G.render_inputs(what, view=view, size=size, background=background, on_range=on_range)
         image = G.render_from_inputs(inputs)
         return self.check(image, name, inputs=inputs, signature=G.current_signature(),
                           model_hash=G.current_model_hash(), thresholds=thresholds, tier=tier)
@@ -214,6 +214,16 @@ class GoldenFixture:
         s.records.append(Record(name, self._nodeid, "updated", f"wrote {s.store.png_path(name)}"))
         _remove_stale_failure(s.failures_dir, name)
         return None
+
+    def figure(self, figure_id: str, name: str | None = None, *, panel_size: int = 256,
+               thresholds: G.Thresholds | None = None, tier: int | None = None) -> G.Comparison | None:
+        """Make one of the paper's figures (see facerender.figures) and check it as golden ``figures/<id>``."""
+        from .figures import make_figure
+
+        inputs = {"kind": "figure", "figure": figure_id, "panel_size": int(panel_size)}
+        return self.check(make_figure(figure_id, panel_size=panel_size), name or f"figures/{figure_id}",
+                          inputs=inputs, signature=G.current_signature(), model_hash=G.current_model_hash(),
+                          thresholds=thresholds, tier=tier)
 
     __call__ = check
 

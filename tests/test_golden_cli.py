@@ -1,0 +1,56 @@
+"""``facerender golden check --against`` on a synthetic store, and the CLI's error messages."""
+import json
+
+from facerender import golden as G
+from facerender.cli import main
+from test_golden import face
+
+
+def make_store(tmp_path):
+    store = G.GoldenStore(tmp_path / "goldens")
+    store.save("a", face(96), inputs={"note": "synthetic"})
+    store.save("sub/b", face(96, mouth_dy=3), inputs={"note": "synthetic"})
+    return store
+
+
+def test_check_against_a_folder_passes_and_fails_with_artefacts(tmp_path, capsys):
+    store = make_store(tmp_path)
+    mine = tmp_path / "mine"
+    G.write_png(mine / "a.png", face(96))
+    G.write_png(mine / "sub" / "b.png", face(96, mouth_dy=3))
+    fails = tmp_path / "fails"
+    assert main(["golden", "check", str(store.root), "--against", str(mine), "--failures", str(fails)]) == 0
+    assert "2 passed, 0 failed" in capsys.readouterr().out
+
+    G.write_png(mine / "sub" / "b.png", face(96, eye_dx=2, mouth_dy=3))
+    assert main(["golden", "check", str(store.root), "--against", str(mine), "--failures", str(fails)]) == 1
+    out = capsys.readouterr().out
+    assert "FAIL  sub/b" in out and "1 passed, 1 failed" in out
+    assert f"facerender golden update {store.root} --only sub/b" in out
+    assert json.loads((fails / "sub" / "b" / "metrics.json").read_text())["passed"] is False
+    assert (fails / "index.html").is_file()
+    # a loose threshold lets it through
+    assert main(["golden", "check", str(store.root), "--against", str(mine), "--failures", str(fails),
+                 "--ssim-min", "0.01", "--max-bad-pixels", "100000", "--only", "sub/b"]) == 0
+
+
+def test_check_reports_missing_files_and_unknown_names(tmp_path, capsys):
+    store = make_store(tmp_path)
+    assert main(["golden", "check", str(store.root), "--against", str(tmp_path), "--failures",
+                 str(tmp_path / "f")]) == 1
+    assert "ERROR a:" in capsys.readouterr().out
+    assert main(["golden", "check", str(store.root), "--only", "zzz"]) == 1
+    assert "no golden 'zzz'" in capsys.readouterr().err
+
+
+def test_goldens_without_render_inputs_cannot_be_recreated(tmp_path, capsys):
+    store = make_store(tmp_path)
+    assert main(["golden", "update", str(store.root), "--only", "a"]) == 1
+    assert "records no render inputs" in capsys.readouterr().err
+
+
+def test_figures_refuse_to_overwrite(tmp_path, capsys):
+    (tmp_path / "fig3.png").write_bytes(b"mine")
+    assert main(["figures", "paper", "-o", str(tmp_path), "--only", "fig3"]) == 1
+    assert "already exist; pass --force" in capsys.readouterr().err
+    assert (tmp_path / "fig3.png").read_bytes() == b"mine"
