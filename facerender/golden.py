@@ -436,21 +436,25 @@ def diff_image(actual: np.ndarray, expected: np.ndarray, gain: int = 10) -> np.n
     """
     d = np.abs(actual.astype(np.int16) - expected.astype(np.int16)).max(axis=-1)
     amp = np.clip(d.astype(np.int32) * gain, 0, 255).astype(np.uint8)
-    grey = expected.mean(axis=-1)
-    base = (170 + grey / 255.0 * 85).astype(np.uint8)  # faded context, 170..255
-    out = np.stack([base, base, base], axis=-1)
+    out = _faded(expected)
     hit = d > 0
     out[hit] = np.stack([np.full(hit.sum(), 255, np.uint8), 255 - amp[hit], 255 - amp[hit]], axis=-1)
     return out
 
 
-def ssim_heatmap(comparison: Comparison) -> np.ndarray:
-    """The SSIM map as an RGB heatmap over the full image: white = 1 (same), through yellow to dark red.
+def _faded(image: np.ndarray) -> np.ndarray:
+    grey = image.mean(axis=-1)
+    base = (170 + grey / 255.0 * 85).astype(np.uint8)  # faded grey context, 170..255
+    return np.stack([base, base, base], axis=-1)
+
+
+def ssim_heatmap(comparison: Comparison, context: np.ndarray | None = None) -> np.ndarray:
+    """The SSIM map as an RGB heatmap: 1 (same) shows the faded ``context`` image, lower goes yellow to dark red.
 
     The colour scale is stretched to the range [min(ssim_min, threshold), 1] so a near-threshold dip shows.
     """
     h, w = comparison.shape[:2]
-    out = np.full((h, w, 3), 255, np.uint8)
+    out = np.full((h, w, 3), 255, np.uint8) if context is None else _faded(context)
     if comparison.ssim_full is None or comparison.bbox is None:
         return out
     lo = min(comparison.ssim_min, comparison.thresholds.ssim_min) - 1e-6
@@ -460,7 +464,8 @@ def ssim_heatmap(comparison: Comparison) -> np.ndarray:
     g = np.where(x < 0.33, 255, np.clip(255 - (x - 0.33) / 0.33 * 255, 0, 255))
     b = np.clip(255 - x / 0.33 * 255, 0, 255)
     t, l, bt, rt = comparison.bbox
-    out[t:bt, l:rt] = np.stack([r, g, b], axis=-1).astype(np.uint8)
+    heat = np.stack([r, g, b], axis=-1) / 255.0
+    out[t:bt, l:rt] = (out[t:bt, l:rt] * heat).astype(np.uint8)  # multiply: white heat keeps the context
     return out
 
 
@@ -476,7 +481,7 @@ def write_failure(folder: str | os.PathLike, name: str, actual: np.ndarray, expe
         if expected.shape == actual.shape:
             write_png(d / "diff.png", diff_image(actual, expected))
     if comparison is not None:
-        write_png(d / "ssim_map.png", ssim_heatmap(comparison))
+        write_png(d / "ssim_map.png", ssim_heatmap(comparison, expected))
         metrics.update(comparison.metrics())
     metrics.update(extra or {})
     (d / "metrics.json").write_text(json.dumps(metrics, indent=2, sort_keys=True, default=_json_default) + "\n",
