@@ -291,6 +291,54 @@ def parse_definition(text: str, *, source: str | None = None, line_offset: int =
     return Definition(name, tuple(params), tree.children[-1], text, source, line_offset, description, has_parens)
 
 
+def _fap_of_key(key_tok: Token):
+    """The low-level FAP a literal's key names (a FAP name or number); FapError/LanguageError otherwise."""
+    from . import faps
+
+    text = str(key_tok)
+    if key_tok.type == "NUMBER":
+        number = float(text)
+        if not number.is_integer():
+            raise LanguageError(f"a FAP number is a whole number 3..68, not {text}")
+        fap = faps.get(int(number))
+    else:
+        fap = faps.get(text)
+    if fap.number < faps.FIRST_FAP:
+        raise LanguageError(f"FAP {fap.number} ({fap.name}) is a high-level FAP; a facial state holds the "
+                            f"low-level FAPs {faps.FIRST_FAP}..{faps.LAST_FAP}")
+    return fap
+
+
+def parse_literal(text: str, *, source: str | None = None) -> dict[int, int]:
+    """Read a constant FAP literal such as ``{open_jaw: 400, 12: -120}`` to {FAP number: value}.
+
+    Used for the library's data file, whose ``faps`` column is written in the language's own syntax.
+    """
+    tree = _parse(text, "sentence", "FAP literal", source)
+    if tree.data != "literal":
+        raise LanguageError("expected a FAP literal such as {open_jaw: 400}", text=text, line=1, column=1,
+                            source=source)
+    values: dict[int, int] = {}
+    for item in tree.children[1:]:
+        key_tok, value_node = item.children
+        sign = 1
+        while value_node.data == "neg":
+            sign, value_node = -sign, value_node.children[1]
+        where = dict(text=text, line=key_tok.line, column=key_tok.column, source=source)
+        try:
+            fap = _fap_of_key(key_tok)
+        except LanguageError as exc:
+            raise LanguageError(exc.message, **where) from None
+        except FacerenderError as exc:
+            raise LanguageError(str(exc), **where) from None
+        if value_node.data != "number" or not float(value_node.children[0]).is_integer():
+            raise LanguageError(f"the value of {fap.name} must be a whole number", **where)
+        if fap.number in values:
+            raise LanguageError(f"{fap.name} (FAP {fap.number}) is given twice", **where)
+        values[fap.number] = sign * int(float(value_node.children[0]))
+    return values
+
+
 # ------------------------------------------------------------------------------------------ evaluation
 
 @dataclass(frozen=True)
@@ -421,10 +469,11 @@ class _Evaluator:
         return acc
 
     def amplify(self, face: _Face, w: float, node) -> _Face:
+        """The amplifier; the algebra keeps the layer's mask and priorities (so w(A & B) = wA & wB)."""
         w = self.number(w, node)
-        state = self.algebra_call(node, self.alg.amplify, face.layer.state, w, domain=self.domain,
+        layer = self.algebra_call(node, self.alg.amplify, face.layer, w, domain=self.domain,
                                   on_range=self.on_range)
-        return _Face(self.alg.Layer(state, face.layer.mask, face.layer.priority), face.ranked)
+        return _Face(layer, face.ranked)
 
     def eval_sum(self, node, scope):
         children = node.children
@@ -468,13 +517,12 @@ class _Evaluator:
         parenthesisation.
         """
         Layer = self.alg.Layer
-        lp, rp = left.layer.priority, right.layer.priority
         if not left.ranked and not right.ranked:
             return Layer(left.layer.state, left.layer.mask, 1), Layer(right.layer.state, right.layer.mask, 0)
         if not right.ranked:
-            return left.layer, Layer(right.layer.state, right.layer.mask, int(_np_min(lp)) - 1)
+            return left.layer, Layer(right.layer.state, right.layer.mask, _extreme(left.layer, min) - 1)
         if not left.ranked:
-            return Layer(left.layer.state, left.layer.mask, int(_np_max(rp)) + 1), right.layer
+            return Layer(left.layer.state, left.layer.mask, _extreme(right.layer, max) + 1), right.layer
         return left.layer, right.layer
 
     def eval_masked(self, node, scope):
@@ -489,10 +537,9 @@ class _Evaluator:
             if len(item.children) == 2:  # ~name
                 m = ~m
             mask = m if mask is None else (mask | m)
-        if inner.layer.mask is not None:  # E[mouth][left] keeps what both masks allow
-            mask = inner.layer.mask & mask
-        state = self.algebra_call(node, self.alg.apply_mask, inner.layer.state, mask)
-        return _Face(self.alg.Layer(state, mask, inner.layer.priority), inner.ranked)
+        mask = inner.layer.mask & mask  # E[mouth][left] keeps what both masks allow
+        layer = self.algebra_call(node, self.alg.Layer, inner.layer.state, mask, inner.layer.priority)
+        return _Face(layer, inner.ranked)
 
     def eval_prioritized(self, node, scope):
         inner = self.face(self.eval(node.children[0], scope), node.children[0], "a priority")
@@ -514,16 +561,10 @@ class _Evaluator:
 
     def eval_literal(self, node, scope):
         values: dict[int, int] = {}
-        from . import faps
-
         for item in node.children[1:]:
             key_tok, value_node = item.children
             try:
-                fap = faps.get(int(float(key_tok)) if key_tok.type == "NUMBER" and float(key_tok).is_integer()
-                               else str(key_tok))
-                if fap.number < faps.FIRST_FAP:
-                    raise LanguageError(f"FAP {fap.number} ({fap.name}) is a high-level FAP; a facial state "
-                                        "holds the low-level FAPs 3..68")
+                fap = _fap_of_key(key_tok)
             except FacerenderError as exc:
                 raise self.error(getattr(exc, "message", str(exc)), key_tok) from exc
             if fap.number in values:
@@ -642,23 +683,21 @@ class _Evaluator:
         state = value.layer.state
         from . import domains
 
+        # Every operator checked its own result; a bare name or a literal is checked here.
         checked = self.algebra_call(tree, domains.check, state.values, self.domain, self.on_range,
                                     what="the sentence's result")
-        if checked is not None and checked is not state.values:
-            state = self.alg.FacialState.from_array(checked)
+        if not (checked == state.values).all():
+            state = self.alg.FacialState(checked, on_range="allow")
         return state
 
 
-def _np_min(p) -> int:
+def _extreme(layer, pick) -> int:
+    """The lowest (pick=min) or highest (max) priority among a layer's non-zero FAPs (all FAPs if none)."""
     import numpy as np
 
-    return int(np.min(p))
-
-
-def _np_max(p) -> int:
-    import numpy as np
-
-    return int(np.max(p))
+    nz = layer.state.values != 0
+    prio = layer.priority[nz] if nz.any() else layer.priority
+    return int(pick(prio.tolist()))
 
 
 def evaluate(sentence: str, *, library: "Library | None" = None, domain: str = "standard",
