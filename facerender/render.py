@@ -1,0 +1,530 @@
+"""Turn facial states into pictures: camera views, the light rig, one headless renderer per process.
+
+Both backends render into the same 4× multisampled framebuffer object (pyrender's offscreen path, which
+its own OSMesa wrapper skips), so EGL and OSMesa give byte-identical pixels. The face mesh is uploaded
+once; each frame rewrites its vertex buffer in place (positions and deterministic normals), so nothing
+is allocated on the GPU per frame. Presets (views, lights, material, size limits) live in
+``data/views.json``. Importing this module is cheap: pyrender and PyOpenGL load on the first render.
+"""
+from __future__ import annotations
+
+import atexit
+import difflib
+import json
+import re
+import threading
+from dataclasses import dataclass
+from functools import lru_cache
+from importlib import resources
+from typing import Any, Iterable, Iterator
+
+import numpy as np
+
+from . import backends
+from .errors import FacerenderError
+from .faps import N_FAPS
+
+
+class RenderError(FacerenderError, ValueError):
+    """A bad render request: unknown view, bad size or background, bad state shape, wrong thread."""
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Presets (data/views.json)
+# ---------------------------------------------------------------------------------------------------------
+
+
+@lru_cache(maxsize=1)
+def presets() -> dict[str, Any]:
+    """The camera, view, light, material and size presets from ``data/views.json``."""
+    with resources.files("facerender.data").joinpath("views.json").open() as fh:
+        return json.load(fh)
+
+
+def view_names() -> tuple[str, ...]:
+    """Names of the camera views, in the order of the presets file."""
+    return tuple(presets()["views"])
+
+
+@dataclass(frozen=True)
+class View:
+    """A camera direction around the face: yaw towards the face's own left (+), pitch upwards (+)."""
+
+    name: str
+    yaw_deg: float
+    pitch_deg: float
+    description: str = ""
+
+
+def get_view(name: str | View) -> View:
+    """The view called ``name``; an unknown name raises ``RenderError`` with the closest names."""
+    if isinstance(name, View):
+        return name
+    views = presets()["views"]
+    key = str(name).strip().lower()
+    if key not in views:
+        close = difflib.get_close_matches(key, list(views), n=2, cutoff=0.5)
+        hint = f"; did you mean {' or '.join(close)}?" if close else ""
+        raise RenderError(f"unknown view {name!r}{hint} (views: {', '.join(views)})")
+    v = views[key]
+    return View(key, float(v["yaw_deg"]), float(v["pitch_deg"]), v.get("description", ""))
+
+
+def size_limits() -> tuple[int, int]:
+    """(min, max) pixels per side accepted by the renderer."""
+    s = presets()["size"]
+    return int(s["min"]), int(s["max"])
+
+
+def parse_size(size: int | str | tuple[int, int]) -> tuple[int, int]:
+    """(width, height) from 512, "512", "640x480" (or ×) or (640, 480), checked against the size limits."""
+    lo, hi = size_limits()
+    if isinstance(size, (bool, np.bool_)):
+        raise RenderError(f"size must be a number of pixels or WxH, not {size!r}")
+    if isinstance(size, (int, np.integer)):
+        w = h = int(size)
+    elif isinstance(size, str):
+        m = re.fullmatch(r"\s*(\d+)\s*(?:[x×X]\s*(\d+)\s*)?", size)
+        if not m:
+            raise RenderError(f"size {size!r} is not a number of pixels or WxH (e.g. 512 or 640x480)")
+        w = int(m.group(1))
+        h = int(m.group(2)) if m.group(2) else w
+    elif isinstance(size, (tuple, list)) and len(size) == 2 and all(isinstance(x, (int, np.integer)) for x in size):
+        w, h = int(size[0]), int(size[1])
+    else:
+        raise RenderError(f"size must be a number of pixels or WxH, not {size!r}")
+    for side, value in (("width", w), ("height", h)):
+        if not lo <= value <= hi:
+            raise RenderError(f"image {side} {value} px is outside {lo}..{hi} px")
+    return w, h
+
+
+_NAMED_COLOURS = {"white": (255, 255, 255), "black": (0, 0, 0), "gray": (128, 128, 128), "grey": (128, 128, 128)}
+
+
+def parse_background(background: str | tuple) -> tuple[tuple[int, int, int], bool]:
+    """((r, g, b) 0..255, transparent?) from "white", "black", "gray", "transparent", "#rrggbb" or an RGB tuple."""
+    if isinstance(background, (tuple, list)) and len(background) == 3:
+        rgb = tuple(int(c) for c in background)
+        if all(0 <= c <= 255 for c in rgb):
+            return rgb, False  # type: ignore[return-value]
+        raise RenderError(f"background colour {background!r} must have components 0..255")
+    if isinstance(background, str):
+        text = background.strip().lower()
+        if text == "transparent":
+            return (0, 0, 0), True
+        if text in _NAMED_COLOURS:
+            return _NAMED_COLOURS[text], False
+        m = re.fullmatch(r"#?([0-9a-f]{6})", text)
+        if m:
+            h = m.group(1)
+            return (int(h[0:2], 16), int(h[2:4], 16), int(h[4:6], 16)), False
+    raise RenderError(
+        f"background {background!r} is not white, black, gray, transparent or a #rrggbb colour"
+    )
+
+
+def state_values(state: Any) -> np.ndarray:
+    """The (66,) int64 FAP vector of a FacialState (``.values``) or anything array-like of 66 numbers."""
+    values = getattr(state, "values", state)
+    try:
+        arr = np.asarray(values)
+    except Exception as exc:  # noqa: BLE001 - any conversion failure is a bad argument
+        raise RenderError(f"cannot read a facial state from {type(state).__name__}: {exc}") from None
+    if arr.shape != (N_FAPS,) or not (np.issubdtype(arr.dtype, np.integer) or np.issubdtype(arr.dtype, np.floating)):
+        raise RenderError(f"a facial state is {N_FAPS} numbers (FAP 3..68); got shape {arr.shape} of {arr.dtype}")
+    if not np.all(np.isfinite(arr)):
+        raise RenderError("a facial state must not contain NaN or infinite values")
+    return arr
+
+
+# ---------------------------------------------------------------------------------------------------------
+# Geometry helpers (pure numpy)
+# ---------------------------------------------------------------------------------------------------------
+
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Unit area-weighted vertex normals, summed in a fixed order (np.bincount) so output is deterministic."""
+    tri = vertices[faces]  # (F, 3, 3)
+    face_n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])  # length = 2 × area: area weighting
+    idx = faces.ravel()
+    n = len(vertices)
+    out = np.empty((n, 3), dtype=np.float64)
+    for k in range(3):  # three components, not a loop over vertices
+        out[:, k] = np.bincount(idx, weights=np.repeat(face_n[:, k], 3), minlength=n)
+    length = np.sqrt(np.einsum("ij,ij->i", out, out))
+    length[length == 0] = 1.0
+    out /= length[:, None]
+    return out
+
+
+def _rotation_yx(yaw_deg: float, pitch_deg: float) -> np.ndarray:
+    """3×3 rotation taking +z to the direction at yaw (towards +x) and pitch (towards +y): pitch, then yaw."""
+    y, p = np.radians(yaw_deg), -np.radians(pitch_deg)
+    ry = np.array([[np.cos(y), 0, np.sin(y)], [0, 1, 0], [-np.sin(y), 0, np.cos(y)]])
+    rx = np.array([[1, 0, 0], [0, np.cos(p), -np.sin(p)], [0, np.sin(p), np.cos(p)]])
+    return ry @ rx
+
+
+def frame_camera(vertices: np.ndarray, view: View, yfov: float, aspect: float, margin: float) -> tuple[np.ndarray, float, float]:
+    """(4×4 camera pose, znear, zfar) so that ``vertices`` fill the frame from ``view`` with ``margin``.
+
+    The camera looks along its −z; its distance is the smallest at which every vertex projects inside the
+    frame shrunk by ``margin``, and it aims at the centre of the projected extent.
+    """
+    rot = _rotation_yx(view.yaw_deg, view.pitch_deg)
+    centre = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
+    local = (vertices - centre) @ rot  # camera-aligned coordinates: x right, y up, z towards camera
+    ty = np.tan(yfov / 2) * (1 - margin)
+    tx = ty * aspect
+    # Aim at the middle of the extents, then find the distance d where |x|/(d - z) <= tx and |y|/(d - z) <= ty.
+    mid = np.array([0.5 * (local[:, 0].min() + local[:, 0].max()), 0.5 * (local[:, 1].min() + local[:, 1].max())])
+    xy = local[:, :2] - mid
+    d = float(np.max(np.maximum(np.abs(xy[:, 0]) / tx, np.abs(xy[:, 1]) / ty) + local[:, 2]))
+    pose = np.eye(4)
+    pose[:3, :3] = rot
+    pose[:3, 3] = centre + rot @ np.array([mid[0], mid[1], d])
+    depth = d - local[:, 2]
+    znear = max(float(depth.min()) * 0.5, 1e-4)
+    zfar = float(depth.max()) * 2.0
+    return pose, znear, zfar
+
+
+def light_poses(camera_pose: np.ndarray) -> list[tuple[dict, np.ndarray]]:
+    """The presets' lights, each with a 4×4 pose (its −z is the light's direction) fixed to the camera."""
+    out = []
+    for light in presets()["lights"]:
+        local = np.eye(4)
+        local[:3, :3] = _rotation_yx(float(light["azimuth_deg"]), float(light["elevation_deg"]))
+        out.append((light, camera_pose @ local))
+    return out
+
+
+def linear_colours(vertex_colors: np.ndarray) -> np.ndarray:
+    """(V, 4) linear-light RGBA floats from sRGB vertex colours (uint8 or 0..1 floats).
+
+    pyrender's shader multiplies the vertex colour into the linear lit result and then applies a 1/2.2
+    gamma, so sRGB colours must be linearised with the same 2.2 exponent to come out as authored.
+    """
+    c = np.asarray(vertex_colors)
+    c = c.astype(np.float64) / 255.0 if np.issubdtype(c.dtype, np.integer) else c.astype(np.float64)
+    if c.ndim != 2 or c.shape[1] not in (3, 4):
+        raise RenderError(f"vertex colours must be (V, 3) or (V, 4), not {c.shape}")
+    if c.shape[1] == 3:
+        c = np.hstack([c, np.ones((len(c), 1))])
+    c[:, :3] = np.power(np.clip(c[:, :3], 0.0, 1.0), 2.2)
+    return c
+
+
+def unpremultiply(rgba: np.ndarray) -> np.ndarray:
+    """Straight-alpha RGBA from the resolved framebuffer, which is premultiplied (cleared to 0,0,0,0)."""
+    a = rgba[..., 3:4].astype(np.uint32)
+    rgb = rgba[..., :3].astype(np.uint32)
+    straight = np.where(a > 0, (rgb * 255 + a // 2) // np.maximum(a, 1), 0)
+    return np.concatenate([np.minimum(straight, 255).astype(np.uint8), rgba[..., 3:4]], axis=-1)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The face (adapter over facerender.face)
+# ---------------------------------------------------------------------------------------------------------
+
+
+def default_face():
+    """(model, deform_fn): the default face model and the function (model, values) -> (V, 3) vertices."""
+    try:
+        from .face.deform import deform
+        from .face.model import FaceModel
+    except ImportError as exc:
+        raise RenderError(f"the face model is not available ({exc})") from None
+
+    return FaceModel.default(), deform
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The renderer
+# ---------------------------------------------------------------------------------------------------------
+
+
+class _StableProgramCache:
+    """pyrender's shader cache keyed without the GL context object.
+
+    pyrender keys its cache on ``OpenGL.contextdata.getContext()``; on OSMesa that is a fresh ctypes
+    pointer object each call, equal-hashing but never ``==``, so every frame compiled a new shader program
+    (about 3 MiB of LLVM code per render, and slow). One context lives per process here, so the context
+    needs no place in the key.
+    """
+
+    def __init__(self) -> None:
+        import os
+
+        import pyrender.shader_program as sp
+
+        self._sp = sp
+        self.shader_dir = os.path.join(os.path.dirname(os.path.realpath(sp.__file__)), "shaders")
+        self._program_cache: dict = {}
+
+    def get_program(self, vertex_shader, fragment_shader, geometry_shader=None, defines=None):
+        import os
+
+        defines = dict(defines or {})
+        names = [x for x in (vertex_shader, fragment_shader, geometry_shader) if x is not None]
+        key = (tuple(names), tuple(sorted(defines.items())))
+        program = self._program_cache.get(key)
+        if program is None:
+            paths = [os.path.join(self.shader_dir, n) if n else None for n in (vertex_shader, fragment_shader, geometry_shader)]
+            program = self._sp.ShaderProgram(vertex_shader=paths[0], fragment_shader=paths[1],
+                                              geometry_shader=paths[2], defines=defines)
+            self._program_cache[key] = program
+        return program
+
+    def clear(self) -> None:
+        for program in self._program_cache.values():
+            program.delete()
+        self._program_cache = {}
+
+    def __len__(self) -> int:
+        return len(self._program_cache)
+
+
+class Renderer:
+    """A headless renderer of one face model, reused for many frames from the thread that made it.
+
+    Create at most one per process (``render()`` keeps one for you): two live EGL renderers break each
+    other's display. ``backend`` is "egl", "osmesa" or None (``PYOPENGL_PLATFORM``, else EGL, else OSMesa).
+    """
+
+    def __init__(self, backend: str | None = None, model=None, deform_fn=None) -> None:
+        self.backend = backends.choose(backend)
+        if model is None:
+            model, default_deform = default_face()
+            deform_fn = deform_fn or default_deform
+        if deform_fn is None:
+            raise RenderError("a custom model needs its deform function: Renderer(model=m, deform_fn=f)")
+        self.model = model
+        self._deform = deform_fn
+        self._thread = threading.get_ident()
+        self._platform = backends.create_platform(self.backend)
+
+        import pyrender
+        from OpenGL import GL
+        from pyrender.constants import RenderFlags
+
+        self._gl = GL
+        self._flags_rgb = RenderFlags.OFFSCREEN
+        self._flags_rgba = RenderFlags.OFFSCREEN | RenderFlags.RGBA
+        self._renderer = pyrender.Renderer(64, 64)
+        self._renderer._program_cache = _StableProgramCache()
+
+        faces = np.ascontiguousarray(model.faces, dtype=np.int64)
+        neutral = np.asarray(model.vertices, dtype=np.float64)
+        colours = linear_colours(model.vertex_colors)
+        self._faces = faces
+        self._neutral = neutral
+        self._n_vertices = len(neutral)
+        # Interleaved vertex buffer exactly as pyrender lays it out: position(3), normal(3), colour(4).
+        self._interleaved = np.zeros((self._n_vertices, 10), dtype=np.float32)
+        self._interleaved[:, 6:10] = colours
+        mat = presets()["material"]
+        material = pyrender.MetallicRoughnessMaterial(
+            baseColorFactor=[1.0, 1.0, 1.0, 1.0], metallicFactor=float(mat["metallic"]),
+            roughnessFactor=float(mat["roughness"]), doubleSided=False,
+        )
+        self._primitive = pyrender.Primitive(
+            positions=neutral.astype(np.float32), normals=vertex_normals(neutral, faces).astype(np.float32),
+            color_0=colours.astype(np.float32), indices=faces.astype(np.uint32), material=material, mode=4,
+        )
+        self._scene = pyrender.Scene(bg_color=[1.0, 1.0, 1.0, 1.0], ambient_light=presets()["ambient"])
+        self._scene.add(pyrender.Mesh([self._primitive]))
+        cam = presets()["camera"]
+        self._yfov = float(np.radians(cam["yfov_deg"]))
+        self._margin = float(cam["margin"])
+        self._camera = pyrender.PerspectiveCamera(yfov=self._yfov, aspectRatio=1.0)
+        self._camera_node = self._scene.add(self._camera)
+        self._light_nodes = []
+        for light in presets()["lights"]:
+            node = self._scene.add(pyrender.DirectionalLight(color=light["color"], intensity=float(light["intensity"])))
+            self._light_nodes.append(node)
+        self._framing: dict[tuple[str, float], tuple[np.ndarray, float, float]] = {}
+        self._last_values: np.ndarray | None = None
+        self._closed = False
+        # Upload the mesh once (pyrender adds it to the context on its first render).
+        self._platform.make_current()
+        self._renderer._update_context(self._scene, self._flags_rgb)
+        self._vertex_buffer = self._primitive._buffers[0]
+        self.frames_rendered = 0
+
+    # -- per-frame ---------------------------------------------------------------------------------------
+
+    def _check_thread(self) -> None:
+        if self._closed:
+            raise RenderError("this renderer has been closed")
+        if threading.get_ident() != self._thread:
+            raise RenderError("a renderer must be used from the thread that created it (use processes for parallelism)")
+
+    def vertices(self, state: Any) -> np.ndarray:
+        """The deformed (V, 3) vertices for ``state``."""
+        values = state_values(state)
+        return np.asarray(self._deform(self.model, values), dtype=np.float64)
+
+    def _upload(self, vertices: np.ndarray) -> None:
+        if vertices.shape != (self._n_vertices, 3):
+            raise RenderError(f"deformed vertices have shape {vertices.shape}, expected ({self._n_vertices}, 3)")
+        self._interleaved[:, 0:3] = vertices
+        self._interleaved[:, 3:6] = vertex_normals(vertices, self._faces)
+        gl = self._gl
+        gl.glBindBuffer(gl.GL_ARRAY_BUFFER, self._vertex_buffer)
+        gl.glBufferSubData(gl.GL_ARRAY_BUFFER, 0, self._interleaved.nbytes, self._interleaved)
+        gl.glBindBuffer(gl.GL_ARRAY_BUFFER, 0)
+
+    def _place_camera(self, view: View, width: int, height: int) -> None:
+        aspect = width / height
+        key = (view.name, view.yaw_deg, view.pitch_deg, aspect)
+        if key not in self._framing:  # framed on the neutral face, so the camera holds still while it moves
+            self._framing[key] = frame_camera(self._neutral, view, self._yfov, aspect, self._margin)
+        pose, znear, zfar = self._framing[key]
+        self._camera.aspectRatio = aspect
+        self._camera.znear = znear
+        self._camera.zfar = zfar
+        self._scene.set_pose(self._camera_node, pose)
+        for node, (_, lpose) in zip(self._light_nodes, light_poses(pose)):
+            self._scene.set_pose(node, lpose)
+
+    def render(self, state: Any, size: int | str | tuple[int, int] = 512, view: str | View = "front",
+               background: str | tuple = "white") -> np.ndarray:
+        """An (H, W, 3) uint8 image of ``state``, or (H, W, 4) straight-alpha RGBA if ``background`` is transparent."""
+        self._check_thread()
+        width, height = parse_size(size)
+        v = get_view(view)
+        rgb, transparent = parse_background(background)
+        values = state_values(state)
+        self._platform.make_current()
+        if self._last_values is None or not np.array_equal(values, self._last_values):
+            self._upload(np.asarray(self._deform(self.model, values), dtype=np.float64))
+            self._last_values = values.copy()
+        return self._draw(v, width, height, rgb, transparent)
+
+    def render_vertices(self, vertices: np.ndarray, size=512, view="front", background="white") -> np.ndarray:
+        """Render already deformed (V, 3) vertices (for callers that deform in batches)."""
+        self._check_thread()
+        width, height = parse_size(size)
+        v = get_view(view)
+        rgb, transparent = parse_background(background)
+        self._platform.make_current()
+        self._upload(np.asarray(vertices, dtype=np.float64))
+        self._last_values = None
+        return self._draw(v, width, height, rgb, transparent)
+
+    def frames(self, states: Iterable[Any] | np.ndarray, **kwargs) -> Iterator[np.ndarray]:
+        """Render a stream of states ((N, 66) array or iterable of states) one image at a time."""
+        for state in states:
+            yield self.render(state, **kwargs)
+
+    def _draw(self, view: View, width: int, height: int, rgb: tuple[int, int, int], transparent: bool) -> np.ndarray:
+        self._place_camera(view, width, height)
+        self._renderer.viewport_width = width
+        self._renderer.viewport_height = height
+        if transparent:
+            self._scene.bg_color = np.array([0.0, 0.0, 0.0, 0.0])
+            color, _ = self._renderer.render(self._scene, self._flags_rgba)
+            image = unpremultiply(color)
+        else:
+            self._scene.bg_color = np.array([rgb[0] / 255, rgb[1] / 255, rgb[2] / 255, 1.0])
+            color, _ = self._renderer.render(self._scene, self._flags_rgb)
+            image = np.ascontiguousarray(color)
+        self.frames_rendered += 1
+        return image
+
+    # -- introspection and teardown ------------------------------------------------------------------------
+
+    def program_count(self) -> int:
+        """Number of compiled shader programs (constant after the first frame of each kind; a leak check)."""
+        return len(self._renderer._program_cache)
+
+    def signature(self) -> dict[str, str]:
+        """What determines the pixels besides the input: backend, GL renderer/version, library versions."""
+        self._check_thread()
+        self._platform.make_current()
+        gl = self._gl
+
+        def gl_string(name: int) -> str:
+            value = gl.glGetString(name)
+            return value.decode("ascii", "replace") if isinstance(value, bytes) else str(value)
+
+        from importlib import metadata
+
+        def version(dist: str) -> str:
+            try:
+                return metadata.version(dist)
+            except metadata.PackageNotFoundError:
+                return "not installed"
+
+        return {
+            "backend": self.backend,
+            "gl_vendor": gl_string(gl.GL_VENDOR),
+            "gl_renderer": gl_string(gl.GL_RENDERER),
+            "gl_version": gl_string(gl.GL_VERSION),
+            "glsl_version": gl_string(gl.GL_SHADING_LANGUAGE_VERSION),
+            "framebuffer": "offscreen FBO, 4x MSAA, RGBA8 + DEPTH24",
+            "facerender": version("facerender"),
+            "pyrender2": version("pyrender2"),
+            "PyOpenGL": version("PyOpenGL"),
+            "numpy": version("numpy"),
+            "trimesh": version("trimesh"),
+            "Pillow": version("Pillow"),
+        }
+
+    def close(self) -> None:
+        """Free the GL objects and the context (only from the creating thread)."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._platform.make_current()
+            self._renderer.delete()
+            self._platform.delete_context()
+        except Exception:  # noqa: BLE001 - teardown at exit must not raise
+            pass
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The per-process renderer
+# ---------------------------------------------------------------------------------------------------------
+
+_renderer: Renderer | None = None
+_lock = threading.Lock()
+
+
+def get_renderer(backend: str | None = None) -> Renderer:
+    """The process's renderer, created on first use; asking for a different backend afterwards is an error."""
+    global _renderer
+    with _lock:
+        if _renderer is None:
+            _renderer = Renderer(backend=backend)
+            atexit.register(_close_process_renderer)
+        elif backend is not None:
+            backends.choose(backend)  # raises BackendError when it differs from the process's backend
+        return _renderer
+
+
+def _close_process_renderer() -> None:
+    global _renderer
+    if _renderer is not None and threading.get_ident() == _renderer._thread:
+        _renderer.close()
+    _renderer = None
+
+
+def render(state: Any, size: int | str | tuple[int, int] = 512, view: str = "front", background: str = "white",
+           backend: str | None = None) -> np.ndarray:
+    """Render a facial state: (H, W, 3) uint8, or (H, W, 4) RGBA when ``background="transparent"``.
+
+    ``state`` is a FacialState or 66 FAP values (FAP 3..68). Uses one renderer per process, made lazily.
+    """
+    parse_size(size)  # validate before paying for a GL context
+    get_view(view)
+    parse_background(background)
+    return get_renderer(backend).render(state, size=size, view=view, background=background)
+
+
+def renderer_signature(backend: str | None = None) -> dict[str, str]:
+    """The process renderer's signature (see ``Renderer.signature``); creates the renderer if needed."""
+    return get_renderer(backend).signature()
