@@ -1,0 +1,97 @@
+"""Shared command-line input of a facial state: EXPR (the expression language), ``--faps``, ``--library``.
+
+``--faps open_jaw=400,raise_l_cornerlip=120`` (names or FAP numbers) sets those FAPs, on top of EXPR when
+both are given. Errors are the project's own, naming the offending item.
+"""
+from __future__ import annotations
+
+from typing import Callable
+
+import click
+
+from ..errors import FacerenderError
+
+DOMAIN_CHOICES = ("standard", "cartoon", "human")
+ON_RANGE_CHOICES = ("error", "clip", "allow")
+
+
+class StateInputError(FacerenderError, ValueError):
+    """A bad ``--faps`` list, or no state given at all."""
+
+
+def parse_faps(text: str) -> dict[int, int]:
+    """{FAP number: value} from "open_jaw=400, 5=120"; unknown names get a "did you mean" from the FAP table."""
+    from .. import faps
+
+    result: dict[int, int] = {}
+    items = [item.strip() for item in text.split(",")]
+    for pos, item in enumerate(items, start=1):
+        if not item:
+            raise StateInputError(f"--faps item {pos} is empty in {text!r} (write name=value, name=value)")
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise StateInputError(f"--faps item {pos} {item!r} is not name=value (e.g. open_jaw=400)")
+        try:
+            number = faps.get(name.strip()).number
+            faps.index(number)  # FAPs 1 and 2 are high-level: not part of a state
+        except FacerenderError as exc:
+            raise StateInputError(f"--faps item {pos}: {exc}") from None
+        try:
+            val = int(value.strip())
+        except ValueError:
+            raise StateInputError(f"--faps item {pos} {item!r}: value {value.strip()!r} is not an integer") from None
+        if number in result:
+            raise StateInputError(f"--faps item {pos}: FAP {number} ({faps.get(number).name}) is given twice")
+        result[number] = val
+    return result
+
+
+def load_library(paths: tuple[str, ...] = ()):
+    """The default expression library plus the user's definition files, in order."""
+    from ..library import default_library
+
+    lib = default_library()
+    for p in paths:
+        lib.load(p)
+    return lib
+
+
+def resolve_state(expr: str | None, faps_text: str | None = None, library_files: tuple[str, ...] = (),
+                  domain: str = "standard", on_range: str = "error", library=None):
+    """The FacialState of EXPR with the ``--faps`` values set on top; at least one of the two is needed."""
+    from ..algebra import FacialState
+
+    if not expr and not faps_text:
+        raise StateInputError("give an expression (e.g. joy) or --faps name=value,...")
+    if expr:
+        from ..language import evaluate
+
+        if library is None:
+            library = load_library(library_files)
+        state = evaluate(expr, library=library, domain=domain, on_range=on_range)
+    else:
+        state = FacialState.neutral()
+    if faps_text:
+        values = state.values.copy()
+        for number, value in parse_faps(faps_text).items():
+            values[number - 3] = value
+        state = FacialState(values, domain=domain, on_range=on_range)
+    return state
+
+
+def state_options(func: Callable) -> Callable:
+    """Click options for ``--faps``, ``--library``, ``--domain`` and ``--on-range`` (same names as ``eval``)."""
+    options = [
+        click.option("--faps", "faps_text", metavar="NAME=V,...",
+                     help="Set FAPs by name or number, e.g. open_jaw=400,raise_l_cornerlip=120 (on top of EXPR)."),
+        click.option("--library", "library_files", multiple=True, type=click.Path(dir_okay=False),
+                     help="Extra definitions (.fr) or expressions (.csv) to load; may be given more than once."),
+        click.option("--domain", type=click.Choice(DOMAIN_CHOICES), default="standard", show_default=True,
+                     help="Domain every operator's result must lie in."),
+        click.option("--on-range", type=click.Choice(ON_RANGE_CHOICES), default="error", show_default=True,
+                     help="What to do with a value outside the domain."),
+    ]
+
+    for option in reversed(options):
+        func = option(func)
+    return func

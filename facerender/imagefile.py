@@ -1,0 +1,125 @@
+"""Write images and animations atomically: a temporary file in the target's directory, then ``os.replace``.
+
+A crash or Ctrl-C mid-write leaves the previous file (or none), never a half-written one. The caller names
+the output explicitly, so replacing that one file is intended; nothing else is touched.
+"""
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+from typing import Iterable, Iterator
+
+import numpy as np
+
+from .errors import FacerenderError
+
+
+class ImageFileError(FacerenderError, OSError):
+    """An output path that cannot be written (missing directory, no permission, a directory) or bad pixels."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+def check_writable(path: Path, suffixes: tuple[str, ...]) -> None:
+    """Raise ImageFileError unless ``path`` (with one of ``suffixes``) can be created or replaced."""
+    if path.suffix.lower() not in suffixes:
+        raise ImageFileError(f"{path}: the file name must end in {' or '.join(suffixes)}")
+    if path.is_dir():
+        raise ImageFileError(f"{path}: is a directory")
+    parent = path.parent
+    if not parent.is_dir():
+        raise ImageFileError(f"{path}: directory {str(parent) or '.'} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ImageFileError(f"{path}: directory {parent} is not writable")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise ImageFileError(f"{path}: exists and is not writable")
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike, suffixes: tuple[str, ...]) -> Iterator[Path]:
+    """Yield a temporary path beside ``path`` (same suffix); on success it replaces ``path``, else it is removed."""
+    target = Path(path)
+    check_writable(target, suffixes)
+    try:
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=f".tmp{target.suffix}", dir=target.parent or ".")
+    except OSError as exc:
+        raise ImageFileError(f"{target}: cannot create a file there ({exc.strerror})") from None
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        yield tmp
+        with open(tmp, "rb+") as fh:  # data on disk before the rename makes it visible
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+    except OSError as exc:
+        raise ImageFileError(f"{target}: cannot write ({exc.strerror or exc})") from None
+    finally:  # BaseException too: Ctrl-C must not leave the temporary behind
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+
+
+def _as_image(array: np.ndarray, what: str = "image") -> np.ndarray:
+    a = np.asarray(array)
+    if a.dtype != np.uint8 or a.ndim != 3 or a.shape[2] not in (3, 4) or a.shape[0] < 1 or a.shape[1] < 1:
+        raise ImageFileError(f"{what} must be a uint8 (H, W, 3) or (H, W, 4) array, not {a.dtype} {a.shape}")
+    return np.ascontiguousarray(a)
+
+
+def write_png(path: str | os.PathLike, image: np.ndarray, text: dict[str, str] | None = None) -> Path:
+    """Write an RGB or RGBA uint8 array as PNG (optional text chunks), atomically. Returns the path."""
+    from PIL import Image, PngImagePlugin
+
+    img = _as_image(image)
+    info = None
+    if text:
+        info = PngImagePlugin.PngInfo()
+        for key, value in text.items():
+            info.add_text(str(key), str(value))
+    with atomic_path(path, (".png",)) as tmp:
+        Image.fromarray(img).save(tmp, format="PNG", pnginfo=info)
+    return Path(path)
+
+
+def _frames(frames: Iterable[np.ndarray]) -> list[np.ndarray]:
+    out = [_as_image(f, f"frame {i}") for i, f in enumerate(frames)]
+    if not out:
+        raise ImageFileError("an animation needs at least one frame")
+    if any(f.shape != out[0].shape for f in out):
+        raise ImageFileError(f"all frames must have the same shape; frame 0 is {out[0].shape}")
+    return out
+
+
+def write_gif(path: str | os.PathLike, frames: Iterable[np.ndarray], fps: float = 25.0, loop: int = 0) -> Path:
+    """Write frames as an animated GIF (looping forever by default), atomically."""
+    from PIL import Image
+
+    if not fps > 0:
+        raise ImageFileError(f"fps must be positive, not {fps}")
+    imgs = [Image.fromarray(f[..., :3]) for f in _frames(frames)]
+    with atomic_path(path, (".gif",)) as tmp:
+        imgs[0].save(tmp, format="GIF", save_all=True, append_images=imgs[1:], duration=round(1000 / fps), loop=loop)
+    return Path(path)
+
+
+def write_mp4(path: str | os.PathLike, frames: Iterable[np.ndarray], fps: float = 25.0, quality: int = 8) -> Path:
+    """Write frames as H.264 MP4 (yuv420p, so width and height must be even), atomically."""
+    import imageio.v2 as imageio
+
+    if not fps > 0:
+        raise ImageFileError(f"fps must be positive, not {fps}")
+    fr = _frames(frames)
+    h, w = fr[0].shape[:2]
+    if h % 2 or w % 2:
+        raise ImageFileError(f"{path}: MP4 (yuv420p) needs even width and height, not {w}x{h}")
+    with atomic_path(path, (".mp4",)) as tmp:
+        writer = imageio.get_writer(str(tmp), format="FFMPEG", mode="I", fps=fps, codec="libx264",
+                                    quality=quality, pixelformat="yuv420p", macro_block_size=1)
+        try:
+            for f in fr:
+                writer.append_data(f[..., :3])
+        finally:
+            writer.close()
+    return Path(path)
