@@ -28,8 +28,9 @@ MAX_LENGTH = 10_000  # characters in one sentence or one definition
 MAX_NESTING = 64  # brackets open at once, checked before parsing
 MAX_TREE_DEPTH = 256  # syntax-tree depth after parsing (catches - - - -x and E@1@1@1 chains)
 MAX_CALL_DEPTH = 32  # definitions calling definitions
-MAX_STEPS = 50_000  # tree nodes visited in one evaluation (word expansion can grow exponentially)
+MAX_STEPS = 20_000  # tree nodes visited in one evaluation (word expansion can grow exponentially)
 MAX_PRIORITY = 1_000_000
+MAX_CONTEXT = 6  # 'in f, used at ...' lines shown for an error inside nested definitions
 
 DOMAINS = ("standard", "cartoon", "human")
 ON_RANGE = ("error", "clip", "allow")
@@ -554,9 +555,9 @@ class _Evaluator:
         if not math.isfinite(value) or value != int(value) or abs(value) > MAX_PRIORITY:
             raise self.error(f"a priority is a whole number between -{MAX_PRIORITY:,} and {MAX_PRIORITY:,}, "
                              f"not {value:g}", value_tok)
-        if inner.ranked:
-            raise self.error("this operand already has a priority (from @ or an overlap); give it one @p only",
-                             node.children[1])
+        if node.children[0].data == "prioritized":
+            raise self.error("this operand already has a priority; give it one @p only", node.children[1])
+        # On an overlap's result, @p replaces the per-FAP priorities it carries by p everywhere.
         return _Face(self.alg.Layer(inner.layer.state, inner.layer.mask, int(value)), ranked=True)
 
     def eval_literal(self, node, scope):
@@ -665,11 +666,13 @@ class _Evaluator:
                     raise self.error(f"{word.name} is missing argument {param.name!r} ({word.signature})", tok)
             return self.eval(word.body, scope)
         except LanguageError as exc:
-            if exc.text is word.text and call_site.line is not None:
-                where = f"line {call_site.line + call_site.line_offset}, column {call_site.column}"
-                raise exc.with_context(f"  in {word.name}, used at {where}"
-                                       + (f" of {call_site.source}" if call_site.source else "")) from None
-            raise
+            if call_site.line is None or len(exc.context) > MAX_CONTEXT:
+                raise
+            if len(exc.context) == MAX_CONTEXT:
+                raise exc.with_context("  …") from None
+            where = f"line {call_site.line + call_site.line_offset}, column {call_site.column}"
+            raise exc.with_context(f"  in {word.name}, used at {where}"
+                                   + (f" of {call_site.source}" if call_site.source else "")) from None
         finally:
             self.calls.pop()
             self.where = outer
