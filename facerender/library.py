@@ -244,7 +244,7 @@ def split_definitions(text: str, source: str | None = None) -> Iterable[Definiti
         stripped = line.strip()
         begins = bool(stripped) and not line[0].isspace() and not stripped.startswith("#")
         if (begins or i == len(lines)) and chunk:
-            yield parse_definition("\n".join(chunk), source=source, line_offset=start, description=comment)
+            yield parse_definition("\n".join(chunk).rstrip(), source=source, line_offset=start, description=comment)
             chunk, start = [], None
         if i == len(lines):
             break
@@ -254,7 +254,7 @@ def split_definitions(text: str, source: str | None = None) -> Iterable[Definiti
         elif stripped.startswith("#") and not line[0].isspace():
             pending_comment = stripped.lstrip("#").strip()
             if chunk:  # a comment in column 1 ends the definition above
-                yield parse_definition("\n".join(chunk), source=source, line_offset=start, description=comment)
+                yield parse_definition("\n".join(chunk).rstrip(), source=source, line_offset=start, description=comment)
                 chunk, start = [], None
         elif not stripped:
             pending_comment = ""
