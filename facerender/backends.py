@@ -162,3 +162,22 @@ def create_platform(name: str, width: int = 1, height: int = 1):
         raise BackendError(f"could not create an {name} OpenGL context ({type(exc).__name__}: {exc}); "
                            f"{_install_hint([name])}") from exc
     return platform
+
+
+def release_platform(name: str, platform) -> None:
+    """Destroy the platform's context without tearing down what other contexts share.
+
+    pyrender's EGL ``delete_context`` calls ``eglTerminate``, which kills the display for every other live
+    EGL context in the process; here the context is released and destroyed and the display left alone.
+    """
+    if name == "egl":
+        from OpenGL import EGL as egl
+
+        display, context = platform._egl_display, platform._egl_context
+        if display is not None and context is not None:
+            egl.eglMakeCurrent(display, egl.EGL_NO_SURFACE, egl.EGL_NO_SURFACE, egl.EGL_NO_CONTEXT)
+            egl.eglDestroyContext(display, context)
+        platform._egl_context = None
+        platform._egl_display = None  # so pyrender's __del__ does not terminate the shared display
+    else:
+        platform.delete_context()

@@ -438,7 +438,7 @@ class Renderer:
 
     def program_count(self) -> int:
         """Number of compiled shader programs (constant after the first frame of each kind; a leak check)."""
-        return len(self._renderer._program_cache)
+        return len(self._renderer._program_cache._program_cache)
 
     def signature(self) -> dict[str, str]:
         """What determines the pixels besides the input: backend, GL renderer/version, library versions."""
@@ -481,7 +481,7 @@ class Renderer:
         try:
             self._platform.make_current()
             self._renderer.delete()
-            self._platform.delete_context()
+            backends.release_platform(self.backend, self._platform)
         except Exception:  # noqa: BLE001 - teardown at exit must not raise
             pass
 
