@@ -121,10 +121,13 @@ def _out(out, n: int, what: str) -> np.ndarray:
 
 
 def _finish(buf: np.ndarray, dst: np.ndarray, dom, on_range: str, what: str, offset: int | None) -> None:
-    """Round ``buf`` once (half to even) in place, apply the domain policy, and store it into ``dst``."""
-    np.rint(buf, out=buf)
-    domains.enforce(buf, dom, on_range, what, offset)
-    np.copyto(dst, buf, casting="unsafe")
+    """Round ``buf`` once (half to even) straight into the int64 ``dst`` and apply the domain policy there.
+
+    Callers make sure the float values fit an int64 (sums and blends are convex combinations of int64
+    operands; amplify checks its bound first), so the cast cannot wrap.
+    """
+    np.rint(buf, out=dst, casting="unsafe")
+    domains.enforce(dst, dom, on_range, what, offset)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -144,7 +147,9 @@ def add_batch(s, t, v=0.5, *, domain="standard", on_range="error", out=None) -> 
     if isinstance(v, np.ndarray) and v.ndim == 1:
         ws, wt = sum_weights(_weights_array(v, n, "add weight v"))
         ws, wt = ws[:, None], wt[:, None]
+        per_row = True
     else:
+        per_row = False
         ws, wt = sum_weights(_unit_weight(v, "add weight v"))
     res = _out(out, n, "add_batch")
     c = max(1, min(_CHUNK, n))
@@ -152,10 +157,8 @@ def add_batch(s, t, v=0.5, *, domain="standard", on_range="error", out=None) -> 
     for i in range(0, n, c):
         j = min(i + c, n)
         b, u = buf[: j - i], tmp[: j - i]
-        np.copyto(b, _chunk(s, i, j))
-        np.multiply(b, _chunk(ws, i, j) if np.ndim(ws) == 2 else ws, out=b)
-        np.copyto(u, _chunk(t, i, j))
-        np.multiply(u, _chunk(wt, i, j) if np.ndim(wt) == 2 else wt, out=u)
+        np.multiply(_chunk(s, i, j), _chunk(ws, i, j) if per_row else ws, out=b)
+        np.multiply(_chunk(t, i, j), _chunk(wt, i, j) if per_row else wt, out=u)
         b += u
         _finish(b, res[i:j], dom, on_range, "add result", None if single else i)
     return res
@@ -170,14 +173,17 @@ def amplify_batch(s, w, *, domain="standard", on_range="error", out=None) -> np.
     if single:
         s = s[None]
     n = s.shape[0]
+    if abs(w) > 1.0 and n:  # the only operator whose result can outgrow its operand: guard the int64 cast
+        top = max(abs(int(s.min())), abs(int(s.max())))
+        if top * abs(w) >= 2.0**62:
+            raise AlgebraError(f"amplify weight {w!r} times a value of {top} overflows a 64-bit integer")
     res = _out(out, n, "amplify_batch")
     c = max(1, min(_CHUNK, n))
     buf = np.empty((c, N))
     for i in range(0, n, c):
         j = min(i + c, n)
         b = buf[: j - i]
-        np.copyto(b, s[i:j])
-        b *= w
+        np.multiply(s[i:j], w, out=b)
         _finish(b, res[i:j], dom, on_range, "amplify result", None if single else i)
     return res
 
