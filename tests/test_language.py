@@ -248,3 +248,32 @@ def test_bare_names_are_checked_against_the_chosen_domain():
 def test_parse_returns_a_tree_for_valid_sentences():
     tree = parse("asym(smile) & {open_jaw: 100}")
     assert tree.data == "overlap"
+
+
+def test_negation_of_the_paper_figure_4():
+    neg = evaluate("-smile")
+    assert neg == evaluate("-1 * smile") == amplify(E("smile"), -1)
+    assert neg["raise_l_cornerlip"] < 0  # the negated smile pulls the corners down (reads as sad)
+    assert evaluate("-1 * anger")["raise_l_i_eyebrow"] > 0  # the negated anger raises the brows
+
+
+def test_mask_before_or_after_the_amplifier_is_the_same_state():
+    assert evaluate("(2 * smile)[left]") == evaluate("2 * smile[left]")
+
+
+def test_priority_from_a_parameter():
+    lib = default_library().define("over(A, B, p) = A@p & B@1")
+    assert evaluate("over(smile, joy, 2)", library=lib) == evaluate("smile@2 & joy@1")
+    assert evaluate("over(smile, joy, 0)", library=lib) == evaluate("joy & smile")
+    with pytest.raises(LanguageError, match="whole number"):
+        evaluate("over(smile, joy, 0.5)", library=lib)
+
+
+def test_intermediate_results_are_checked_against_the_domain():
+    with pytest.raises(LanguageError, match="outside the standard domain"):
+        evaluate("0.5 * (3 * surprise)")
+    assert evaluate("0.5 * (3 * surprise)", on_range="allow") == amplify(amplify(E("surprise"), 3, on_range="allow"), 0.5)
+
+
+def test_sentences_may_span_lines_and_carry_comments():
+    assert evaluate("smile  # the mouth\n  & anger[brows]  # and the brows") == evaluate("smile & anger[brows]")
