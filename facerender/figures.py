@@ -39,32 +39,34 @@ class FigureSpec:
 
 
 FIGURES: tuple[FigureSpec, ...] = (
-    FigureSpec("fig2", "Fig. 2 - the sum: anger, smile, anger +0.5 smile, neutral", (
+    # Captions use the language's ASCII operators (& is the overlapper, the paper's Omega): the sheet's
+    # bundled font has no Omega glyph. A = anger, S = smile (the paper's E in fig. 7), N = neutral.
+    FigureSpec("fig2", "Fig. 2 - the sum (A = anger, S = smile)", (
         Panel("anger", "anger"),
         Panel("smile", "smile"),
-        Panel("anger +[0.5] smile", "anger +0.5 smile"),
+        Panel("anger +[0.5] smile", "A +0.5 S"),
         Panel("neutral", "neutral"),
     )),
-    FigureSpec("fig3", "Fig. 3 - the amplifier: a smile and the smile amplified by w = 2", (
+    FigureSpec("fig3", "Fig. 3 - the amplifier, w = 2", (
         Panel("smile", "smile"),
         Panel("2 * smile", "2 · smile"),
     )),
-    FigureSpec("fig4", "Fig. 4 - attenuation and negation: 0.5 anger, -smile, -anger", (
+    FigureSpec("fig4", "Fig. 4 - attenuation (w = 0.5) and negation (w = -1)", (
         Panel("0.5 * anger", "0.5 · anger"),
-        Panel("-1 * smile", "-1 · smile (paper: reads as sad)"),
-        Panel("-1 * anger", "-1 · anger (paper: reads as surprised)"),
+        Panel("-1 * smile", "-1 · smile"),
+        Panel("-1 * anger", "-1 · anger"),
     )),
-    FigureSpec("fig5", "Fig. 5 - the overlapper with masks: smile and anger, mouth and eyes/brows swapped", (
-        Panel("smile[mouth] & anger[eyes, brows]", "smile[mouth] Ω anger[eyes, brows]"),
-        Panel("anger[mouth] & smile[eyes, brows]", "anger[mouth] Ω smile[eyes, brows]"),
+    FigureSpec("fig5", "Fig. 5 - overlaps with swapped masks (S = smile, A = anger)", (
+        Panel("smile[mouth] & anger[eyes, brows]", "S[mouth] & A[eyes, brows]"),
+        Panel("anger[mouth] & smile[eyes, brows]", "A[mouth] & S[eyes, brows]"),
     )),
-    FigureSpec("fig6", "Fig. 6 - -1.3 (N Ω A[brows]): anger's brows over neutral, negated and amplified", (
-        Panel("neutral & anger[brows]", "N Ω A[brows]"),
-        Panel("-1.3 * (neutral & anger[brows])", "-1.3 · (N Ω A[brows])"),
+    FigureSpec("fig6", "Fig. 6 - negated, amplified brows (N = neutral, A = anger)", (
+        Panel("neutral & anger[brows]", "N & A[brows]"),
+        Panel("-1.3 * (neutral & anger[brows])", "-1.3 · (N & A[brows])"),
     )),
-    FigureSpec("fig7", "Fig. 7 - the asymmetric smile (2 E)[left] Ω E[right], E = smile", (
-        Panel("smile", "E = smile"),
-        Panel("(2 * smile)[left] & smile[right]", "(2 · E)[left] Ω E[right]"),
+    FigureSpec("fig7", "Fig. 7 - the asymmetric smile (E = smile)", (
+        Panel("smile", "E"),
+        Panel("(2 * smile)[left] & smile[right]", "(2 · E)[left] & E[right]"),
     )),
 )
 
@@ -99,4 +101,5 @@ def make_figure(figure_id: str, panel_size: int = 256) -> np.ndarray:
     states = panel_states(figure_id)
     images = [render(s, size=panel_size, view=p.view, background="white") for s, p in zip(states, fig.panels)]
     labels = [f"({chr(ord('a') + i)}) {p.caption}" for i, p in enumerate(fig.panels)]
-    return make_sheet(images, labels, columns=len(images), title=fig.title)
+    return make_sheet(images, labels, cols=len(images), title=fig.title,
+                      font_size=max(10, panel_size * 15 // 256))

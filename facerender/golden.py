@@ -505,13 +505,12 @@ def render_inputs(what: Any, *, view: str = "front", size: int = 256, background
     inputs: dict[str, Any] = {"kind": "render"}
     if isinstance(what, str):
         inputs["expression"] = what
-        inputs["on_range"] = on_range
     elif isinstance(what, Mapping):
         inputs["faps"] = {faps.get(k).name: int(v) for k, v in what.items() if int(v) != 0}
     else:
         values = _state_values(what)
         inputs["faps"] = {name: int(v) for name, v in zip(faps.names(), values) if int(v) != 0}
-    inputs.update(view=view, size=int(size), background=background)
+    inputs.update(view=view, size=int(size), background=background, on_range=on_range)
     return inputs
 
 
@@ -526,7 +525,6 @@ def _state_values(state: Any) -> np.ndarray:
 
 def state_from_inputs(inputs: Mapping[str, Any]) -> Any:
     """The FacialState a sidecar's inputs describe (expression sentence or FAP values)."""
-    from . import faps
     from .algebra import FacialState
 
     if "expression" in inputs:
@@ -534,10 +532,7 @@ def state_from_inputs(inputs: Mapping[str, Any]) -> Any:
 
         return evaluate(inputs["expression"], on_range=inputs.get("on_range", "error"))
     if "faps" in inputs:
-        values = np.zeros(faps.N_FAPS, dtype=np.int64)
-        for key, v in dict(inputs["faps"]).items():
-            values[faps.index(key)] = int(v)
-        return FacialState(values)
+        return FacialState.from_dict(dict(inputs["faps"]), on_range=inputs.get("on_range", "error"))
     raise GoldenError("the golden's inputs name neither an expression nor FAP values")
 
 
