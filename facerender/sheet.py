@@ -1,7 +1,7 @@
 """Contact sheets: a grid of images with optional labels under each, as one uint8 array (Pillow draws text).
 
-Used by ``facerender sheet`` and by the figures for the paper. Output depends only on the inputs and the
-Pillow version (its bundled default font), so sheets are as reproducible as the renders in them.
+Used by ``facerender sheet`` and by the figures for the paper. Labels use the OpenSans font bundled with
+pyrender (it has the algebra's "Ω"), so output depends only on the inputs and the Pillow/pyrender versions.
 """
 from __future__ import annotations
 
@@ -17,11 +17,26 @@ class SheetError(FacerenderError, ValueError):
     """Bad input to a contact sheet: no images, wrong dtype/shape, labels not matching the images."""
 
 
+def font_path() -> str | None:
+    """pyrender's bundled OpenSans Regular (has Greek, so "Ω" prints), found without importing pyrender."""
+    import importlib.util
+    import os
+
+    spec = importlib.util.find_spec("pyrender")
+    if spec is None or not spec.origin:
+        return None
+    path = os.path.join(os.path.dirname(spec.origin), "fonts", "OpenSans-Regular.ttf")
+    return path if os.path.exists(path) else None
+
+
 def _font(size: int):
     from PIL import ImageFont
 
-    try:
-        return ImageFont.load_default(size=size)  # Pillow >= 10.1 with FreeType: a scalable bundled font
+    path = font_path()
+    if path is not None:
+        return ImageFont.truetype(path, size)
+    try:  # pragma: no cover - pyrender always ships its fonts
+        return ImageFont.load_default(size=size)
     except TypeError:  # pragma: no cover - older Pillow
         return ImageFont.load_default()
 

@@ -135,3 +135,16 @@ def test_sheet_errors(kwargs, match):
 
 def test_check_writable_is_public_for_early_cli_checks(tmp_path):
     imagefile.check_writable(tmp_path / "fine.png", (".png",))
+
+
+def test_labels_can_show_the_overlap_operator():
+    from PIL import ImageFont
+
+    from facerender.sheet import font_path
+
+    font = ImageFont.truetype(font_path(), 20)
+    # a missing glyph renders as the same "tofu" box for any two missing characters
+    omega, tofu = font.getmask("Ω").getbbox(), font.getmask("\uffff").getbbox()
+    assert omega != tofu
+    img = np.full((30, 120, 3), 200, np.uint8)
+    assert make_sheet([img], labels=["joy Ω anger"]).shape[0] > 30
