@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import lark
 from lark import Token, Tree
-from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+from lark.exceptions import UnexpectedCharacters, UnexpectedInput, UnexpectedToken
 
 from .errors import FacerenderError
 
@@ -419,9 +419,6 @@ class _Evaluator:
             return value
         raise self.error(f"{what} needs a number here, not a facial expression", node)
 
-    def state_of(self, face: _Face):
-        return face.layer.state
-
     # -- the walk
     def eval(self, node, scope: dict[str, Any]):
         self.steps += 1
@@ -696,8 +693,6 @@ class _Evaluator:
 
 def _extreme(layer, pick) -> int:
     """The lowest (pick=min) or highest (max) priority among a layer's non-zero FAPs (all FAPs if none)."""
-    import numpy as np
-
     nz = layer.state.values != 0
     prio = layer.priority[nz] if nz.any() else layer.priority
     return int(pick(prio.tolist()))
