@@ -1,0 +1,87 @@
+"""``facerender animate``: an expression's onset-hold-offset, or a .fap file, to GIF, MP4 or a .fap stream."""
+from __future__ import annotations
+
+import click
+
+from ._state import resolve_state, state_options
+
+FORMATS = (".gif", ".mp4", ".fap")
+
+
+@click.command("animate")
+@click.argument("expr", required=False)
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
+              help="Output file: .gif, .mp4 (H.264) or .fap (the FAP stream itself, not rendered).")
+@click.option("--fap", "fap_file", type=click.Path(dir_okay=False), default=None,
+              help="Play this .fap file instead of an expression envelope.")
+@click.option("--onset", type=click.FloatRange(min=0), default=0.4, show_default=True, help="Seconds from neutral to apex.")
+@click.option("--hold", type=click.FloatRange(min=0), default=0.8, show_default=True, help="Seconds at the apex.")
+@click.option("--offset", type=click.FloatRange(min=0), default=0.4, show_default=True, help="Seconds back to neutral.")
+@click.option("--fps", type=click.FloatRange(min=1, max=120), default=None,
+              help="Frames per second [default: 25, or the .fap file's own rate].")
+@click.option("--easing", type=click.Choice(["smooth", "linear", "step"]), default="smooth", show_default=True)
+@click.option("--unset", type=click.Choice(["hold", "reset"]), default="hold", show_default=True,
+              help="For --fap: a FAP not set in a frame keeps its value (hold) or returns to 0 (reset).")
+@click.option("--size", default="256", show_default=True, metavar="N|WxH", help="Frame size in pixels.")
+@click.option("--view", default="front", show_default=True, metavar="VIEW",
+              help="front, three-quarter-left, three-quarter-right, profile-left or profile-right.")
+@click.option("--background", default="white", show_default=True, metavar="COLOUR", help="white, black, gray or #rrggbb.")
+@click.option("--backend", type=click.Choice(["egl", "osmesa"]), default=None, help="Headless OpenGL backend.")
+@click.option("--overwrite/--no-overwrite", default=True, show_default=True,
+              help="Replace OUTPUT if it exists (--no-overwrite refuses).")
+@state_options
+def animate(expr, output, fap_file, onset, hold, offset, fps, easing, unset, size, view, background, backend,
+            overwrite, faps_text, library_files, domain, on_range) -> None:
+    """Animate EXPR from neutral to its apex and back, or play a .fap file, to GIF/MP4/.fap.
+
+    \b
+    Examples:
+      facerender animate joy -o joy.gif
+      facerender animate "asym(smile)" --onset 0.2 --hold 1 --offset 0.5 -o asym.mp4 --size 512
+      facerender animate --fap talk.fap -o talk.mp4
+      facerender animate surprise -o surprise.fap
+    """
+    from pathlib import Path
+
+    import numpy as np
+
+    from .. import animate as anim
+    from ..errors import FacerenderError
+    from ..fapfile import read_fap, write_fap
+
+    out = Path(output)
+    suffix = out.suffix.lower()
+    if suffix not in FORMATS:
+        raise click.BadParameter(f"{output}: the output must end in {', '.join(FORMATS)}", param_hint="-o")
+    if out.exists() and not overwrite:
+        raise FacerenderError(f"{output} exists and --no-overwrite was given")
+    if fap_file and (expr or faps_text):
+        raise click.UsageError("give either EXPR/--faps or --fap FILE, not both")
+    if fap_file:
+        stream = read_fap(fap_file, unset=unset)
+        values, rate = stream.values, fps or stream.fps
+    else:
+        state = resolve_state(expr, faps_text, library_files, domain, on_range)
+        rate = fps or 25.0
+        values = anim.envelope(state, onset, hold, offset, fps=rate, easing=easing)
+    if suffix == ".fap":
+        write_fap(out, values, fps=rate, name=out.stem, overwrite=True)
+        click.echo(f"wrote {output} ({len(values)} frames at {rate:g} fps)")
+        return
+    from tqdm import tqdm
+
+    from .. import render as rendering
+    from ..imagefile import check_writable, write_gif, write_mp4
+
+    rendering.parse_size(size)
+    rendering.get_view(view)
+    rgb, transparent = rendering.parse_background(background)
+    if transparent:
+        raise click.BadParameter("animations need an opaque background", param_hint="--background")
+    check_writable(out, (suffix,))
+    renderer = rendering.get_renderer(backend)
+    frames = [renderer.render(v, size=size, view=view, background=background)
+              for v in tqdm(np.asarray(values), desc="rendering", unit="frame", leave=False,
+                            disable=None)]
+    (write_gif if suffix == ".gif" else write_mp4)(out, frames, fps=rate)
+    click.echo(f"wrote {output} ({len(frames)} frames at {rate:g} fps, {frames[0].shape[1]}x{frames[0].shape[0]})")

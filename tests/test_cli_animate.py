@@ -1,0 +1,43 @@
+"""``facerender animate``: envelopes and .fap files to .fap/GIF/MP4, with clear errors."""
+import pytest
+
+from facerender import faps
+from facerender.cli import main
+from facerender.fapfile import read_fap
+
+
+def run(*args):
+    return main(list(args))
+
+
+def test_expression_envelope_to_fap_stream(tmp_path, capsys):
+    out = tmp_path / "jaw.fap"
+    assert run("animate", "--faps", "open_jaw=600", "--onset", "0.2", "--hold", "0.2", "--offset", "0.2",
+               "--fps", "10", "-o", str(out)) == 0
+    s = read_fap(out)
+    jaw = s.values[:, faps.index("open_jaw")]
+    assert s.fps == 10 and len(jaw) == 7
+    assert jaw[0] == 0 and jaw[2] == 600 and jaw[4] == 600 and jaw[-1] == 0
+    assert "7 frames" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["joy", "-o", "x.png"], "must end in .gif, .mp4, .fap"),
+        (["--faps", "open_jaw=1", "--fap", "a.fap", "-o", "x.gif"], "not both"),
+        (["--fap", "missing.fap", "-o", "x.gif"], "cannot read"),
+        (["--faps", "opn_jaw=1", "-o", "x.fap"], "did you mean open_jaw"),
+    ],
+)
+def test_bad_input_is_one_clear_error(tmp_path, monkeypatch, capsys, args, message):
+    monkeypatch.chdir(tmp_path)
+    assert run("animate", *args) != 0
+    assert message in capsys.readouterr().err
+
+
+def test_no_overwrite_keeps_existing_file(tmp_path, capsys):
+    out = tmp_path / "keep.fap"
+    out.write_text("precious")
+    assert run("animate", "--faps", "open_jaw=1", "--no-overwrite", "-o", str(out)) != 0
+    assert out.read_text() == "precious"
