@@ -190,6 +190,26 @@ def frame_camera(vertices: np.ndarray, view: View, yfov: float, aspect: float, m
     return pose, znear, zfar
 
 
+def framing_vertices(model, vertices: np.ndarray) -> np.ndarray:
+    """The vertices a view frames: the head from the top down to a little below the chin (not the neck).
+
+    Uses the model's chin feature point 2.1 when it has one (a vertex index or a position); otherwise
+    the whole mesh. The band below the chin (12 % of the chin-to-top height) leaves room for an open jaw.
+    """
+    fps = getattr(model, "feature_points", None)
+    chin = None
+    try:
+        chin = fps["2.1"] if fps is not None else None
+    except (KeyError, TypeError, IndexError):
+        chin = None
+    if chin is None:
+        return vertices
+    chin_y = float(vertices[int(chin), 1]) if np.ndim(chin) == 0 else float(np.asarray(chin, dtype=float)[1])
+    top = float(vertices[:, 1].max())
+    keep = vertices[:, 1] >= chin_y - 0.12 * (top - chin_y)
+    return vertices[keep] if keep.sum() >= 3 else vertices
+
+
 def light_poses(camera_pose: np.ndarray) -> list[tuple[dict, np.ndarray]]:
     """The presets' lights, each with a 4×4 pose (its −z is the light's direction) fixed to the camera."""
     out = []
@@ -245,8 +265,14 @@ def default_face():
 # ---------------------------------------------------------------------------------------------------------
 
 
+FACE_SHADERS = resources.files("facerender.data").joinpath("shaders")
+
+
 class _StableProgramCache:
-    """pyrender's shader cache keyed without the GL context object.
+    """pyrender's shader cache keyed without the GL context object, serving facerender's face shaders.
+
+    Lit meshes get ``data/shaders/face.vert``/``face.frag`` (same inputs and uniforms as pyrender's PBR
+    ``mesh.vert``/``mesh.frag``, far cheaper on llvmpipe); other passes keep pyrender's shaders.
 
     pyrender keys its cache on ``OpenGL.contextdata.getContext()``; on OSMesa that is a fresh ctypes
     pointer object each call, equal-hashing but never ``==``, so every frame compiled a new shader program
@@ -272,6 +298,8 @@ class _StableProgramCache:
         program = self._program_cache.get(key)
         if program is None:
             paths = [os.path.join(self.shader_dir, n) if n else None for n in (vertex_shader, fragment_shader, geometry_shader)]
+            if (vertex_shader, fragment_shader, geometry_shader) == ("mesh.vert", "mesh.frag", None):
+                paths = [str(FACE_SHADERS.joinpath("face.vert")), str(FACE_SHADERS.joinpath("face.frag")), None]
             program = self._sp.ShaderProgram(vertex_shader=paths[0], fragment_shader=paths[1],
                                               geometry_shader=paths[2], defines=defines)
             self._program_cache[key] = program
@@ -344,6 +372,7 @@ class Renderer:
         for light in presets()["lights"]:
             node = self._scene.add(pyrender.DirectionalLight(color=light["color"], intensity=float(light["intensity"])))
             self._light_nodes.append(node)
+        self._frame_on = framing_vertices(model, neutral)
         self._framing: dict[tuple[str, float], tuple[np.ndarray, float, float]] = {}
         self._last_values: np.ndarray | None = None
         self._closed = False
@@ -380,7 +409,7 @@ class Renderer:
         aspect = width / height
         key = (view.name, view.yaw_deg, view.pitch_deg, aspect)
         if key not in self._framing:  # framed on the neutral face, so the camera holds still while it moves
-            self._framing[key] = frame_camera(self._neutral, view, self._yfov, aspect, self._margin)
+            self._framing[key] = frame_camera(self._frame_on, view, self._yfov, aspect, self._margin)
         pose, znear, zfar = self._framing[key]
         self._camera.aspectRatio = aspect
         self._camera.znear = znear
