@@ -48,7 +48,9 @@ def worker(backend: str, sizes: list[int], frames: int, repeats: int) -> dict:
     """Runs inside the backend's process; returns the measurements as a dict."""
     import numpy as np
 
-    from facerender import render as R
+    import importlib
+
+    R = importlib.import_module("facerender.render")
 
     r = R.Renderer(backend=backend)
     anim = states(max(frames, 200))

@@ -4,6 +4,7 @@ Machinery tests use a small synthetic head (an ellipsoid with dark eyes and red 
 Renderer, so they do not depend on the face model; tests marked "face" render the real default face.
 """
 import hashlib
+import importlib
 import threading
 
 import numpy as np
@@ -11,7 +12,8 @@ import pytest
 import trimesh
 
 from facerender import faps
-from facerender import render as R
+# the package may re-export render() as a function, so load the module itself
+R = importlib.import_module("facerender.render")
 from facerender.errors import FacerenderError
 
 

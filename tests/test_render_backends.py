@@ -13,7 +13,9 @@ SCRIPT = r"""
 import hashlib, json, sys
 sys.path.insert(0, {tests!r})
 import numpy as np
-from facerender import render as R, faps
+import importlib
+from facerender import faps
+R = importlib.import_module('facerender.render')
 from test_render import Egg, egg_deform
 
 def rss_mib():

@@ -54,15 +54,16 @@ def render(expr, output, size, view, background, backend, faps_text, library_fil
       facerender render --faps open_jaw=600 -o open.png --size 256
       facerender render "0.5 * joy" --view three-quarter-left --background transparent -o joy34.png
     """
-    from .. import render as rendering
+    from ..render import get_renderer, parse_background
+    from ..render import render as render_state
     from ..imagefile import write_png
 
     _validate(size, view, background)
     _check_output(output)
     state = resolve_state(expr, faps_text, library_files, domain, on_range)
-    image = rendering.render(state, size=size, view=view, background=background, backend=backend)
+    image = render_state(state, size=size, view=view, background=background, backend=backend)
     write_png(output, image)
-    click.echo(f"wrote {output} ({image.shape[1]}x{image.shape[0]}, {rendering.get_renderer().backend})")
+    click.echo(f"wrote {output} ({image.shape[1]}x{image.shape[0]}, {get_renderer().backend})")
 
 
 @click.command("sheet")
@@ -83,7 +84,8 @@ def sheet(exprs, output, size, view, background, backend, labels, cols, title, f
       facerender sheet joy sadness anger fear disgust surprise -o basic.png --cols 3
       facerender sheet joy "0.5 * joy" "2 * joy" -o amounts.png --size 256
     """
-    from .. import render as rendering
+    from ..render import get_renderer, parse_background
+    from ..render import render as render_state
     from ..imagefile import write_png
     from ..sheet import make_sheet
     from ._state import load_library
@@ -95,11 +97,11 @@ def sheet(exprs, output, size, view, background, backend, labels, cols, title, f
     library = load_library(library_files)
     items = list(exprs) or [None]
     states = [resolve_state(e, faps_text, library=library, domain=domain, on_range=on_range) for e in items]
-    images = [rendering.render(s, size=size, view=view, background=background, backend=backend) for s in states]
+    images = [render_state(s, size=size, view=view, background=background, backend=backend) for s in states]
     names = [e if e else f"--faps {faps_text}" for e in items]
     if faps_text and exprs:
         names = [f"{n} + {faps_text}" for n in names]
-    bg_rgb, transparent = rendering.parse_background(background)
+    bg_rgb, transparent = parse_background(background)
     sheet_bg = (255, 255, 255) if transparent else bg_rgb
     ink = (20, 20, 20) if 0.299 * sheet_bg[0] + 0.587 * sheet_bg[1] + 0.114 * sheet_bg[2] > 128 else (235, 235, 235)
     sheet_image = make_sheet(images, labels=names if labels else None, cols=cols, background=sheet_bg,
