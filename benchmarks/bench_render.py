@@ -74,7 +74,7 @@ def worker(backend: str, sizes: list[int], frames: int, repeats: int) -> dict:
             t0 = time.perf_counter()
             v = r.vertices(anim[k])
             t1 = time.perf_counter()
-            R.vertex_normals(v, r._faces)
+            r._normals(v)
             t2 = time.perf_counter()
             deform.append(t1 - t0)
             normals.append(t2 - t1)

@@ -237,3 +237,16 @@ def test_linear_colours_round_trip_through_the_shader_gamma():
     c = R.linear_colours(np.array([[255, 128, 0, 255]], np.uint8))
     assert np.allclose(np.power(c[0, :3], 1 / 2.2) * 255, [255, 128, 0], atol=0.5)
     assert c[0, 3] == 1.0
+
+
+def test_vertex_normals_match_a_direct_scatter_and_ignore_unused_vertices():
+    m = trimesh.creation.icosphere(2)
+    v = np.vstack([m.vertices * [1.0, 2.0, 0.5], [[5.0, 5.0, 5.0]]])  # one vertex in no face
+    fn = np.cross(v[m.faces[:, 1]] - v[m.faces[:, 0]], v[m.faces[:, 2]] - v[m.faces[:, 0]])
+    direct = np.zeros_like(v)
+    np.add.at(direct, m.faces.ravel(), np.repeat(fn, 3, axis=0))
+    direct[:-1] /= np.linalg.norm(direct[:-1], axis=1)[:, None]
+    got = R.VertexNormals(m.faces, len(v))(v)
+    assert np.allclose(got, direct, atol=1e-12) and (got[-1] == 0).all()
+    with pytest.raises(R.RenderError):
+        R.VertexNormals(m.faces, 10)
