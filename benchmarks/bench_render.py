@@ -59,7 +59,7 @@ def worker(backend: str, sizes: list[int], frames: int, repeats: int) -> dict:
     for size in sizes:
         for k in range(5):  # warm up: shaders, framebuffers of this size
             r.render(anim[k], size=size)
-        floor, changing, deform, normals = [], [], [], []
+        floor, changing, deform, normals, stock = [], [], [], [], []
         for rep in range(repeats):
             # floor: pyrender alone, the same scene and mesh, nothing changed between frames
             t0 = time.perf_counter()
@@ -70,6 +70,17 @@ def worker(backend: str, sizes: list[int], frames: int, repeats: int) -> dict:
             for k in range(20):
                 r.render(anim[(rep * 20 + k) % len(anim)], size=size)
             changing.append((time.perf_counter() - t0) / 20)
+        # context: the same unchanged scene through pyrender's own PBR shaders
+        own_cache = r._renderer._program_cache
+        r._renderer._program_cache = R._StableProgramCache(face_shaders=False)
+        r._renderer.render(r._scene, r._flags_rgb)
+        for rep in range(max(1, repeats // 2)):
+            t0 = time.perf_counter()
+            for _ in range(10):
+                r._renderer.render(r._scene, r._flags_rgb)
+            stock.append((time.perf_counter() - t0) / 10)
+        r._renderer._program_cache.clear()
+        r._renderer._program_cache = own_cache
         for k in range(20):
             t0 = time.perf_counter()
             v = r.vertices(anim[k])
@@ -80,7 +91,7 @@ def worker(backend: str, sizes: list[int], frames: int, repeats: int) -> dict:
             normals.append(t2 - t1)
         f, c = statistics.median(floor), statistics.median(changing)
         result["sizes"][str(size)] = {"floor_ms": 1e3 * f, "changing_ms": 1e3 * c, "ratio": c / f,
-                                      "deform_ms": 1e3 * statistics.median(deform),
+                                      "deform_ms": 1e3 * statistics.median(deform), "stock_pbr_floor_ms": 1e3 * statistics.median(stock),
                                       "normals_ms": 1e3 * statistics.median(normals)}
     # memory: a long changing animation at the first size
     rss = []
@@ -135,7 +146,7 @@ def main() -> None:
         for size, m in res["sizes"].items():
             print(f"  {size:>4} px  changing frame {m['changing_ms']:7.2f} ms  floor (pyrender, unchanged mesh) "
                   f"{m['floor_ms']:7.2f} ms  ratio {m['ratio']:.3f}  [deform {m['deform_ms']:.2f} ms, "
-                  f"normals {m['normals_ms']:.2f} ms]")
+                  f"normals {m['normals_ms']:.2f} ms]; pyrender's own PBR shaders, unchanged: {m['stock_pbr_floor_ms']:.2f} ms")
         mem = res["memory"]
         print(f"  memory over {mem['frames']} frames at {mem['size']} px: {mem['rss_after_50_mib']:.1f} MiB after 50 "
               f"-> {mem['rss_end_mib']:.1f} MiB at end (growth {mem['growth_mib']:+.1f} MiB), "

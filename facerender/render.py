@@ -313,11 +313,12 @@ class _StableProgramCache:
     needs no place in the key.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, face_shaders: bool = True) -> None:
         import os
 
         import pyrender.shader_program as sp
 
+        self.face_shaders = face_shaders
         self._sp = sp
         self.shader_dir = os.path.join(os.path.dirname(os.path.realpath(sp.__file__)), "shaders")
         self._program_cache: dict = {}
@@ -331,7 +332,7 @@ class _StableProgramCache:
         program = self._program_cache.get(key)
         if program is None:
             paths = [os.path.join(self.shader_dir, n) if n else None for n in (vertex_shader, fragment_shader, geometry_shader)]
-            if (vertex_shader, fragment_shader, geometry_shader) == ("mesh.vert", "mesh.frag", None):
+            if self.face_shaders and (vertex_shader, fragment_shader, geometry_shader) == ("mesh.vert", "mesh.frag", None):
                 paths = [str(FACE_SHADERS.joinpath("face.vert")), str(FACE_SHADERS.joinpath("face.frag")), None]
             program = self._sp.ShaderProgram(vertex_shader=paths[0], fragment_shader=paths[1],
                                               geometry_shader=paths[2], defines=defines)
@@ -350,8 +351,10 @@ class _StableProgramCache:
 class Renderer:
     """A headless renderer of one face model, reused for many frames from the thread that made it.
 
-    Create at most one per process (``render()`` keeps one for you): two live EGL renderers break each
-    other's display. ``backend`` is "egl", "osmesa" or None (``PYOPENGL_PLATFORM``, else EGL, else OSMesa).
+    ``render()`` keeps one per process for you. Several may coexist (each has its own GL context, and
+    closing one leaves the shared EGL display alone), all on the process's one backend: "egl", "osmesa"
+    or None (``PYOPENGL_PLATFORM``, else EGL, else OSMesa). ``model`` needs ``vertices`` (V, 3), ``faces``
+    (F, 3, counter-clockwise outward) and ``vertex_colors`` (V, 3|4); ``deform_fn(model, values) -> (V, 3)``.
     """
 
     def __init__(self, backend: str | None = None, model=None, deform_fn=None) -> None:
