@@ -250,3 +250,13 @@ def test_vertex_normals_match_a_direct_scatter_and_ignore_unused_vertices():
     assert np.allclose(got, direct, atol=1e-12) and (got[-1] == 0).all()
     with pytest.raises(R.RenderError):
         R.VertexNormals(m.faces, 10)
+
+
+def test_transparent_edges_composite_to_the_direct_render(egg):
+    rgba = egg.render(jaw(0), size=64, view="three-quarter-left", background="transparent").astype(float)
+    direct = egg.render(jaw(0), size=64, view="three-quarter-left", background="#ff8000").astype(float)
+    a = rgba[..., 3:] / 255
+    composite = rgba[..., :3] * a + np.array([255, 128, 0]) * (1 - a)
+    edge = (rgba[..., 3] > 0) & (rgba[..., 3] < 255)
+    assert edge.sum() > 20  # anti-aliased silhouette
+    assert np.abs(composite - direct).max() <= 2.5
