@@ -1,0 +1,149 @@
+"""``facerender model``: inspect the face model, export a deformed mesh, rebuild the shipped ``models/`` files."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from ..errors import FacerenderError
+
+
+class ModelCommandError(FacerenderError, ValueError):
+    """A bad ``facerender model`` request (output exists, unknown format, ...)."""
+
+
+def _model(mesh: str | None, fp_file: str | None):
+    from ..face.model import FaceModel
+
+    if mesh or fp_file:
+        if not (mesh and fp_file):
+            raise ModelCommandError("--mesh and --fp-file go together (a mesh and its feature-point JSON)")
+        return FaceModel.load(mesh, fp_file)
+    return FaceModel.default()
+
+
+_user_model = [
+    click.option("--mesh", type=click.Path(dir_okay=False), help="A user's mesh (anything trimesh reads)."),
+    click.option("--fp-file", type=click.Path(dir_okay=False), help="Its feature-point JSON (models/face.json format)."),
+]
+
+
+def _with_user_model(f):
+    for opt in reversed(_user_model):
+        f = opt(f)
+    return f
+
+
+@click.group("model")
+def model() -> None:
+    """Inspect, export or rebuild the face model.
+
+    \b
+    Examples:
+      facerender model info
+      facerender model export open.glb --faps open_jaw=400
+      facerender model build --check
+    """
+
+
+@model.command("info")
+@_with_user_model
+@click.option("--points/--no-points", default=True, help="List the feature points.")
+def info(mesh, fp_file, points) -> None:
+    """Print vertex/face counts, regions, the FAPU values and the feature points."""
+    import numpy as np
+
+    from ..face.fapu import distances
+
+    m = _model(mesh, fp_file)
+    click.echo(f"model: {m.source}")
+    click.echo(f"vertices: {m.n_vertices}   faces: {len(m.faces)}")
+    click.echo("regions:")
+    for name, idx in m.regions.items():
+        if len(idx):
+            click.echo(f"  {name:<12} {len(idx):>6} vertices")
+    click.echo("FAPU (unit = distance / 1024; AU fixed):")
+    dist = distances(m.fapu)
+    for k, v in m.fapu.items():
+        extra = f"   {k}0 = {dist[k + '0']:.6f}" if k + "0" in dist else ""
+        click.echo(f"  {k:<6} {v:.6e}{extra}")
+    if m.disabled:
+        click.echo("disabled FAPs:")
+        for num, why in sorted(m.disabled.items()):
+            click.echo(f"  {num}: {why}")
+    if points:
+        click.echo(f"feature points ({len(m.fp_positions)}):")
+        for k, p in m.fp_positions.items():
+            idx = m.feature_points.get(k)
+            where = f"vertex {idx:>6}" if idx is not None else "position    "
+            click.echo(f"  {k:<6} {where}  ({p[0]: .5f}, {p[1]: .5f}, {p[2]: .5f})")
+    del np
+
+
+@model.command("export")
+@click.argument("out", type=click.Path(dir_okay=False))
+@click.option("--faps", "faps_text", help="FAP values, e.g. open_jaw=400,raise_l_cornerlip=120.")
+@click.option("--force", is_flag=True, help="Overwrite OUT if it exists.")
+@_with_user_model
+def export(out, faps_text, force, mesh, fp_file) -> None:
+    """Write the (deformed) mesh with vertex colours to OUT (.obj, .glb or .ply)."""
+    import numpy as np
+
+    from ..face.deform import deform, out_of_range
+    from .. import faps
+    from ._state import parse_faps
+
+    path = Path(out)
+    fmt = path.suffix.lower().lstrip(".")
+    if fmt not in ("obj", "glb", "ply"):
+        raise ModelCommandError(f"{out}: unknown format {path.suffix!r}; use .obj, .glb or .ply")
+    if path.exists() and not force:
+        raise ModelCommandError(f"{out} exists; pass --force to overwrite it")
+    m = _model(mesh, fp_file)
+    values = np.zeros(faps.N_FAPS)
+    if faps_text:
+        for number, value in parse_faps(faps_text).items():
+            values[number - faps.FIRST_FAP] = value
+    for msg in out_of_range(values):
+        click.echo(f"facerender: warning: {msg}", err=True)
+    for num in sorted(m.disabled):
+        if values[num - faps.FIRST_FAP] != 0:
+            click.echo(f"facerender: warning: FAP {num} ({faps.get(num).name}) is disabled on this model: "
+                       f"{m.disabled[num]}", err=True)
+    verts = deform(m, values)
+    if fmt == "ply":
+        from ..face.meshio import ply_bytes
+
+        data = ply_bytes(verts, m.faces, m.vertex_colors)
+    else:
+        import trimesh
+
+        tm = trimesh.Trimesh(vertices=verts, faces=m.faces, vertex_colors=m.vertex_colors, process=False)
+        data = tm.export(file_type=fmt)
+        if isinstance(data, str):
+            data = data.encode()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(data)
+    click.echo(f"wrote {out} ({len(verts)} vertices, {len(m.faces)} faces)")
+
+
+@model.command("build")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Directory to write face.ply and face.json (default: the shipped models/).")
+@click.option("--force", is_flag=True, help="Overwrite existing files.")
+@click.option("--check", is_flag=True, help="Only compare the files with a fresh build; exit 1 if they differ.")
+def build(out_dir, force, check) -> None:
+    """Regenerate the shipped face model files from the recipe (deterministic: same code, same bytes)."""
+    from ..face.model import JSON_NAME, MESH_NAME, MODELS_DIR, FaceModel
+
+    d = Path(out_dir) if out_dir else MODELS_DIR
+    m = FaceModel.build()
+    if check:
+        same = [(d / MESH_NAME).exists() and (d / MESH_NAME).read_bytes() == m.ply_bytes(),
+                (d / JSON_NAME).exists() and (d / JSON_NAME).read_text() == m.json_text()]
+        if all(same):
+            click.echo(f"{d}: up to date")
+            return
+        raise ModelCommandError(f"{d}: model files differ from a fresh build; run facerender model build --force")
+    mesh, meta = m.save(d, overwrite=force)
+    click.echo(f"wrote {mesh} and {meta} ({m.n_vertices} vertices, {len(m.faces)} faces)")

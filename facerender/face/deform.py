@@ -1,0 +1,447 @@
+"""Deform a face model by FAP values: pure, batched functions of (model, values[N, 66]) -> vertices[N, V, 3].
+
+Steps, in order (each skipped when its FAPs are all zero in the batch):
+
+1. translations — one sparse matrix product: each translational FAP has a precomputed displacement
+   field (raised-cosine falloff ``w = ½(1 + cos πρ)`` around its feature point, times its region mask
+   and side); its feature point moves exactly ``value × FAPU`` along the FAP's direction;
+2. eyelids — rotate about the eyeball centre (they slide over the eye); the margin's height moves
+   exactly ``value × IRISD``, and ``close_t + close_b = 1024`` makes the margins meet;
+3. eyeballs — pupil dilation (scale ``1 + value/1024``), then yaw/pitch ``value × 1e-5`` rad about the centre;
+4. tongue roll — the tongue's sides curl up about its midline;
+5. jaw — ``open_jaw`` rotates the mandible about the hinge and slides it down so 2.1 drops exactly
+   ``value × MNS``;
+6. lip contact — where the lower lip would pass through the upper one, the lip that did not move is pushed;
+7. head — pitch/yaw/roll about 7.1, the neck blending to its base.
+"""
+from __future__ import annotations
+
+import csv
+from functools import lru_cache
+from importlib import resources
+
+import numpy as np
+
+from .. import faps
+from ..errors import FacerenderError
+from .shapes import raised_cosine
+from .weights import head_weight, jaw_weight, region_mask, side_weight
+
+N = faps.N_FAPS
+I = {f.name: f.index for f in faps.low_level()}
+RIGID_OF_MASK = {"eye_l": "eyeball_l", "eye_r": "eyeball_r", "ear_l": "ear_l", "ear_r": "ear_r"}
+JAW_MAX_ANGLE = 0.45  # rad; beyond this the mandible slides down instead of rotating further
+JAW_ROTATION_SHARE = 0.85  # part of the chin's drop made by rotation (the rest by the condyle's slide)
+LIP_PUSH_RADIUS = 0.010  # metres over which a pushed lip carries its neighbours
+
+
+class DeformError(FacerenderError, ValueError):
+    """Bad FAP values for deform (shape, non-finite numbers)."""
+
+
+@lru_cache(maxsize=1)
+def falloff_table() -> tuple[dict, ...]:
+    """Rows of ``data/face/falloff.csv``: FAP, falloff radius (in the FAP's own unit distance), mask."""
+    with resources.files("facerender.data").joinpath("face/falloff.csv").open(newline="") as fh:
+        return tuple(csv.DictReader(fh))
+
+
+@lru_cache(maxsize=1)
+def partition_sets() -> tuple[tuple[int, ...], ...]:
+    """Sets of FAPs (``data/face/partitions.csv``) whose fields share their region as a partition of unity."""
+    with resources.files("facerender.data").joinpath("face/partitions.csv").open(newline="") as fh:
+        return tuple(tuple(int(x) for x in r["faps"].split(";")) for r in csv.DictReader(fh))
+
+
+def _rot_x(a):
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
+
+
+def _rot_y(a):
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
+
+
+def _rot_z(a):
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
+
+
+class Deformer:
+    """Everything precomputed for one model: the translation basis, lid/eye/jaw/lip tables."""
+
+    def __init__(self, model):
+        from scipy import sparse
+
+        self.model = model
+        v0 = np.asarray(model.vertices, dtype=np.float64)
+        self.v0 = v0
+        nv = len(v0)
+        self.disabled = np.zeros(N, dtype=bool)
+        for num in model.disabled:
+            self.disabled[num - faps.FIRST_FAP] = True
+
+        # ---- 1. translation basis: one field per FAP, then partitions of unity among neighbours
+        fields: dict[int, np.ndarray] = {}
+        shares: dict[int, np.ndarray] = {}
+        for row in falloff_table():
+            f = faps.get(int(row["fap"]))
+            if f.number in model.disabled:
+                continue
+            unit = model.fapu[f.unit]
+            p = model.fp(f.feature_point)
+            if row["mask"] == "jaw":
+                w = jaw_weight(model).copy()
+                chin_w = w[model.feature_points["2.1"]] if "2.1" in model.feature_points else 1.0
+                w = w / max(chin_w, 1e-9)
+                share = w
+            else:
+                radius = float(row["radius_x0"]) * unit * 1024.0
+                share = region_mask(model, row["mask"]) * side_weight(model, f.side)
+                w = raised_cosine(np.linalg.norm(v0 - p, axis=1) / radius) * share
+                rigid = RIGID_OF_MASK.get(row["mask"])
+                if rigid is not None:
+                    w = np.where(model.region == model.region_names.index(rigid), 1.0, w)
+            fields[f.number] = w
+            shares[f.number] = share
+        for members in partition_sets():
+            present = [k for k in members if k in fields]
+            if len(present) < 2:
+                continue
+            union = 1.0 - np.prod([1.0 - np.clip(fields[k], 0.0, 1.0) for k in present], axis=0)  # soft union
+            inv = []
+            for k in present:
+                d = np.linalg.norm(v0 - model.fp(faps.get(k).feature_point), axis=1)
+                inv.append(shares[k] / np.maximum(d, 1e-9) ** 2)
+            total = np.sum(inv, axis=0)
+            for k, iv in zip(present, inv):
+                fields[k] = np.where(total > 0, union * iv / np.where(total > 0, total, 1.0), 0.0)
+        rows, cols, vals = [], [], []
+        self.translation_faps = []
+        for num, w in fields.items():
+            f = faps.get(num)
+            fpv = model.feature_points.get(f.feature_point)
+            if fpv is not None:
+                w[fpv] = 1.0  # the feature point itself moves by exactly value x FAPU
+            unit = model.fapu[f.unit]
+            vec = np.asarray(f.vector, dtype=np.float64)
+            nz = np.nonzero(w > 1e-7)[0]
+            for axis in range(3):
+                if vec[axis] != 0.0:
+                    rows.append(3 * nz + axis)
+                    cols.append(np.full(len(nz), f.index))
+                    vals.append(unit * vec[axis] * w[nz])
+            self.translation_faps.append(f.index)
+        rows = np.concatenate(rows)
+        cols = np.concatenate(cols)
+        vals = np.concatenate(vals)
+        touched = np.unique(rows // 3)
+        self.touched = touched
+        remap = -np.ones(nv, dtype=np.int64)
+        remap[touched] = np.arange(len(touched))
+        srow = 3 * remap[rows // 3] + rows % 3
+        self.basis = sparse.csr_matrix((vals, (cols, srow)), shape=(N, 3 * len(touched)))
+        self.translation_mask = np.zeros(N, dtype=bool)
+        self.translation_mask[self.translation_faps] = True
+
+        self._init_lids()
+        self._init_eyes()
+        self._init_jaw()
+        self._init_lips()
+        self._init_tongue()
+        self.head_w = head_weight(model)
+        self.head_pivot = model.fp("7.1") if "7.1" in model.fp_positions else None
+
+    # ---- tables ----------------------------------------------------------------------------------
+    def _init_lids(self):
+        m = self.model
+        self.lids = []
+        for key, f_top, f_bot in (("l", "close_t_l_eyelid", "close_b_l_eyelid"),
+                                  ("r", "close_t_r_eyelid", "close_b_r_eyelid")):
+            piv = m.pivots.get(f"eye_{key}")
+            up_c, lo_c = m.contours.get(f"lid_upper_{key}"), m.contours.get(f"lid_lower_{key}")
+            if piv is None or up_c is None or lo_c is None:
+                continue
+            E = np.asarray(piv["centre"], dtype=np.float64)
+            rel = self.v0 - E
+            ex = rel[:, 0]
+            psi = np.arctan2(rel[:, 1], rel[:, 2])
+            ryz = np.hypot(rel[:, 1], rel[:, 2])
+
+            def margin(contour):
+                c = np.asarray(contour)
+                order = np.argsort(ex[c])
+                return ex[c][order], psi[c][order], ryz[c][order]
+
+            ux, upsi, ur = margin(up_c)
+            lx, lpsi, _ = margin(lo_c)
+            x_lo, x_hi = max(ux[0], lx[0]), min(ux[-1], lx[-1])
+            rho = float(np.max(ryz[np.asarray(up_c)]))
+            cand = np.nonzero((np.abs(ex) < x_hi - x_lo) & (rel[:, 2] > -0.2 * rho)
+                              & np.isin(m.region, [m.region_names.index(n) for n in
+                                                   ("upper_lid_l", "upper_lid_r", "lower_lid_l", "lower_lid_r",
+                                                    "brow_l", "brow_r", "forehead", "cheek_l", "cheek_r",
+                                                    "nose", "scalp")]))[0]
+            cand = cand[(ex[cand] >= x_lo) & (ex[cand] <= x_hi)]
+            pt = np.interp(ex[cand], ux, upsi)
+            pb = np.interp(ex[cand], lx, lpsi)
+            gap = pt - pb
+            is_up = psi[cand] >= 0.5 * (pt + pb)
+            span_up = np.minimum(1.45, pt + 1.15) - pt
+            span_lo = pb - np.maximum(-1.3, pb - 0.9)
+            t_up = np.clip(1.0 - (psi[cand] - pt) / span_up, 0.0, 1.0)
+            t_lo = np.clip(1.0 - (pb - psi[cand]) / span_lo, 0.0, 1.0)
+            r_margin = np.interp(ex[cand], ux, ur)  # the lid surface's radius over this lateral position
+            radial = raised_cosine(np.maximum(ryz[cand] - r_margin, 0.0) / 0.004)
+            t = np.where(is_up, t_up, t_lo) * radial
+            keep = (t > 1e-6) & (gap > 1e-6)
+            self.lids.append({
+                "ids": cand[keep], "psi": psi[cand][keep], "ryz": ryz[cand][keep], "pt": pt[keep], "pb": pb[keep],
+                "t": t[keep], "up": is_up[keep], "E": E, "top": I[f_top], "bot": I[f_bot],
+                "hi": (pt + span_up)[keep], "lo": (pb - span_lo)[keep],
+            })
+
+    def _init_eyes(self):
+        m = self.model
+        self.eyes = []
+        for key, yaw, pitch, dil in (("l", "yaw_l_eyeball", "pitch_l_eyeball", "dilate_l_pupil"),
+                                     ("r", "yaw_r_eyeball", "pitch_r_eyeball", "dilate_r_pupil")):
+            piv = m.pivots.get(f"eye_{key}")
+            ids = np.nonzero(m.region == m.region_names.index(f"eyeball_{key}"))[0]
+            if piv is None or len(ids) == 0:
+                continue
+            E = np.asarray(piv["centre"], dtype=np.float64)
+            local = self.v0[ids] - E
+            r = np.linalg.norm(local, axis=1)
+            gamma = np.arccos(np.clip(local[:, 2] / np.maximum(r, 1e-12), -1, 1))
+            xy = local[:, :2]
+            nxy = np.linalg.norm(xy, axis=1, keepdims=True)
+            u = np.where(nxy > 1e-12, xy / np.maximum(nxy, 1e-12), 0.0)
+            R = float(piv.get("radius", np.median(r)))
+            irisd0 = m.fapu["IRISD"] * 1024.0
+            gi = float(np.arcsin(min(0.99, irisd0 / 2 / R)))
+            gp = float(np.arcsin(min(0.99, irisd0 / 6 / R)))
+            self.eyes.append({"ids": ids, "E": E, "local": local, "r": r, "gamma": gamma, "u": u, "gi": gi, "gp": gp,
+                              "yaw": I[yaw], "pitch": I[pitch], "dil": I[dil]})
+
+    def _init_jaw(self):
+        m = self.model
+        self.jaw_ok = "2.1" in m.fp_positions and not self.disabled[I["open_jaw"]]
+        if not self.jaw_ok:
+            return
+        w = jaw_weight(m)
+        self.jaw_ids = np.nonzero(w > 1e-7)[0]
+        self.jaw_w = w[self.jaw_ids]
+        chin = m.feature_points.get("2.1")
+        self.jaw_chin_w = float(w[chin]) if chin is not None else 1.0
+        from .weights import _default_hinge
+
+        self.hinge = np.asarray(m.pivots.get("jaw_hinge", _default_hinge(m)), dtype=np.float64)
+        self.mns = m.fapu["MNS"]
+        self.chin_vertex = chin
+
+    def _init_lips(self):
+        m = self.model
+        up, lo = m.contours.get("lip_upper"), m.contours.get("lip_lower")
+        self.lips_ok = up is not None and lo is not None and len(up) == len(lo) and len(up) > 2
+        if not self.lips_ok:
+            return
+        self.lip_up = np.asarray(up)[1:-1]
+        self.lip_lo = np.asarray(lo)[1:-1]
+        x_c = self.v0[self.lip_up, 0]
+        from .weights import mouth_side
+
+        side = mouth_side(m)
+        out = {}
+        for name, contour, sel in (("up", self.lip_up, side > 0.999), ("lo", self.lip_lo, side < -0.999)):
+            cand = np.nonzero(sel)[0]
+            j = np.clip(np.searchsorted(x_c, self.v0[cand, 0]), 0, len(x_c) - 1)
+            jl = np.clip(j - 1, 0, len(x_c) - 1)
+            j = np.where(np.abs(x_c[jl] - self.v0[cand, 0]) < np.abs(x_c[j] - self.v0[cand, 0]), jl, j)
+            d = np.linalg.norm(self.v0[cand] - self.v0[contour[j]], axis=1)
+            g = raised_cosine(d / LIP_PUSH_RADIUS)
+            keep = g > 1e-6
+            out[name] = (cand[keep], j[keep], g[keep])
+        self.lip_push = out
+
+    def _init_tongue(self):
+        m = self.model
+        ids = np.nonzero(m.region == m.region_names.index("tongue"))[0]
+        self.tongue_ids = ids
+        if len(ids):
+            tv = self.v0[ids]
+            self.tongue_axis_y = float(np.median(tv[:, 1]))
+            self.tongue_half_w = float(np.max(np.abs(tv[:, 0])))
+
+    # ---- the deformation -------------------------------------------------------------------------
+    def __call__(self, values: np.ndarray) -> np.ndarray:
+        vals = _check_values(values)
+        single = vals.ndim == 1
+        V = vals[None, :] if single else vals
+        V = np.where(self.disabled[None, :], 0.0, V)
+        n = len(V)
+        out = np.empty((n,) + self.v0.shape)
+        out[:] = self.v0
+        nz = np.any(V != 0, axis=0)
+        if np.any(nz & self.translation_mask):
+            disp = (self.basis.T @ V.T).T  # (n, 3 * touched)
+            out[:, self.touched, :] += disp.reshape(n, len(self.touched), 3)
+        for lid in self.lids:
+            if nz[lid["top"]] or nz[lid["bot"]]:
+                self._lids(out, V, lid)
+        for eye in self.eyes:
+            if nz[eye["yaw"]] or nz[eye["pitch"]] or nz[eye["dil"]]:
+                self._eye(out, V, eye)
+        if len(self.tongue_ids) and nz[I["tongue_roll"]]:
+            self._tongue_roll(out, V)
+        if self.jaw_ok and nz[I["open_jaw"]]:
+            self._jaw(out, V)
+        if self.lips_ok:
+            self._lip_contact(out)
+        if self.head_pivot is not None and (nz[I["head_pitch"]] or nz[I["head_yaw"]] or nz[I["head_roll"]]):
+            self._head(out, V)
+        return out[0] if single else out
+
+    def _lids(self, out, V, lid):
+        ct = V[:, lid["top"]][:, None] / 1024.0
+        cb = V[:, lid["bot"]][:, None] / 1024.0
+        qt, qb = np.sin(lid["pt"])[None, :], np.sin(lid["pb"])[None, :]
+        nt = qt - ct * (qt - qb)
+        nb = qb + cb * (qt - qb)
+        meet = nt < nb  # over-closed: the lids meet in between and go no further
+        mid = 0.5 * (nt + nb)
+        nt = np.where(meet, mid, nt)
+        nb = np.where(meet, mid, nb)
+        nt = np.minimum(nt, np.sin(lid["hi"] - 0.08)[None, :])
+        nb = np.maximum(nb, np.sin(lid["lo"] + 0.08)[None, :])
+        d_up = np.arcsin(np.clip(nt, -1, 1)) - lid["pt"][None, :]
+        d_lo = np.arcsin(np.clip(nb, -1, 1)) - lid["pb"][None, :]
+        delta = np.where(lid["up"][None, :], d_up, d_lo) * lid["t"][None, :]
+        psi = lid["psi"][None, :] + delta
+        r = lid["ryz"][None, :]
+        E = lid["E"]
+        ids = lid["ids"]
+        y_new = E[1] + r * np.sin(psi)
+        z_new = E[2] + r * np.cos(psi)
+        out[:, ids, 1] += y_new - self.v0[ids, 1][None, :]
+        out[:, ids, 2] += z_new - self.v0[ids, 2][None, :]
+
+    def _eye(self, out, V, eye):
+        n = len(V)
+        local = np.broadcast_to(eye["local"], (n,) + eye["local"].shape)
+        dil = V[:, eye["dil"]]
+        if np.any(dil != 0):
+            s = np.clip(1.0 + dil / 1024.0, 0.25, 2.2)[:, None]
+            g = eye["gamma"][None, :]
+            gp, gi = eye["gp"], eye["gi"]
+            g_new = np.where(g <= gp, g * s, np.where(g < gi, gi - (gi - g) * (gi - s * gp) / (gi - gp), g))
+            r = eye["r"][None, :]
+            sg = np.sin(g_new) * r
+            local = np.stack([sg * eye["u"][None, :, 0], sg * eye["u"][None, :, 1], np.cos(g_new) * r], axis=-1)
+        R = _rot_y(V[:, eye["yaw"]] * 1e-5) @ _rot_x(V[:, eye["pitch"]] * 1e-5)
+        ids = eye["ids"]
+        shift = out[:, ids[0], :] - self.v0[ids[0]]  # thrust (a rigid translation of the whole eyeball)
+        out[:, ids, :] = np.einsum("nij,nvj->nvi", R, local) + eye["E"] + shift[:, None, :]
+
+    def _tongue_roll(self, out, V):
+        ids = self.tongue_ids
+        theta = V[:, I["tongue_roll"]][:, None] * 1e-5
+        p = out[:, ids, :]
+        x = self.v0[ids, 0][None, :]
+        from .shapes import smoothstep
+
+        phi = np.sign(x) * theta * smoothstep(0.15 * self.tongue_half_w, self.tongue_half_w, np.abs(x))
+        c, s = np.cos(phi), np.sin(phi)
+        dy = p[..., 1] - self.tongue_axis_y
+        px = p[..., 0]
+        out[:, ids, 0] = px * c - dy * s
+        out[:, ids, 1] = self.tongue_axis_y + px * s + dy * c
+
+    def _jaw(self, out, V):
+        d = V[:, I["open_jaw"]] * self.mns  # wanted drop of 2.1 (n,)
+        if self.chin_vertex is not None:
+            chin = out[:, self.chin_vertex, :]
+        else:
+            chin = np.broadcast_to(self.model.fp("2.1"), (len(V), 3))
+        h = self.hinge
+        a, b = chin[:, 1] - h[1], chin[:, 2] - h[2]
+        r = np.hypot(a, b)
+        phi = np.arctan2(a, b)
+        theta = np.clip(JAW_ROTATION_SHARE * d / np.maximum(r, 1e-9), -JAW_MAX_ANGLE, JAW_MAX_ANGLE)
+        drop_rot = a - r * np.sin(phi - theta)  # how far rotation alone lowers the chin
+        slide = d - drop_rot  # the condyle's slide makes up the rest, exactly
+        wj = self.jaw_w / self.jaw_chin_w
+        ids = self.jaw_ids
+        ang = theta[:, None] * wj[None, :]
+        p = out[:, ids, :]
+        py, pz = p[..., 1] - h[1], p[..., 2] - h[2]
+        c, s = np.cos(ang), np.sin(ang)
+        out[:, ids, 1] = h[1] + py * c - pz * s - slide[:, None] * wj[None, :]
+        out[:, ids, 2] = h[2] + py * s + pz * c
+
+    def _lip_contact(self, out):
+        yu = out[:, self.lip_up, 1]
+        yl = out[:, self.lip_lo, 1]
+        over = yl - yu
+        if not np.any(over > 0):
+            return
+        over = np.maximum(over, 0.0)
+        y0u, y0l = self.v0[self.lip_up, 1], self.v0[self.lip_lo, 1]
+        a_u = np.maximum(0.0, y0u - yu)  # how far the upper lip came down
+        a_l = np.maximum(0.0, yl - y0l)  # how far the lower lip came up
+        tot = a_u + a_l
+        share_u = np.where(tot > 1e-12, a_l / np.maximum(tot, 1e-12), 0.5)
+        ids, j, g = self.lip_push["up"]
+        out[:, ids, 1] += (over * share_u)[:, j] * g[None, :]
+        ids, j, g = self.lip_push["lo"]
+        out[:, ids, 1] -= (over * (1 - share_u))[:, j] * g[None, :]
+
+    def _head(self, out, V):
+        R = (_rot_y(V[:, I["head_yaw"]] * 1e-5) @ _rot_x(V[:, I["head_pitch"]] * 1e-5)
+             @ _rot_z(V[:, I["head_roll"]] * 1e-5))
+        c = self.head_pivot
+        rotated = np.einsum("nij,nvj->nvi", R, out - c) + c
+        w = self.head_w[None, :, None]
+        out[:] = w * rotated + (1 - w) * out
+
+
+def _check_values(values) -> np.ndarray:
+    vals = np.asarray(values, dtype=np.float64)
+    if vals.ndim not in (1, 2) or vals.shape[-1] != N:
+        raise DeformError(f"FAP values must have shape (66,) or (N, 66), got {vals.shape}")
+    if not np.all(np.isfinite(vals)):
+        raise DeformError("FAP values contain NaN or infinity")
+    return vals
+
+
+def deformer(model) -> Deformer:
+    """The model's cached Deformer (built on first use)."""
+    d = model._cache.get("deformer")
+    if d is None:
+        d = Deformer(model)
+        model._cache["deformer"] = d
+    return d
+
+
+def deform(model, values) -> np.ndarray:
+    """Vertices of ``model`` deformed by FAP values: (66,) -> (V, 3), (N, 66) -> (N, V, 3)."""
+    return deformer(model)(values)
+
+
+def out_of_range(values) -> list[str]:
+    """Messages naming each FAP whose value lies outside the standard's range (deform still applies it)."""
+    vals = np.atleast_2d(_check_values(values))
+    lo, hi = faps.std_range()
+    msgs = []
+    for f in faps.low_level():
+        col = vals[:, f.index]
+        bad = (col < lo[f.index]) | (col > hi[f.index])
+        if np.any(bad):
+            v = col[bad][0]
+            msgs.append(f"FAP {f.number} ({f.name}) = {v:g} is outside the standard range "
+                        f"[{lo[f.index]}, {hi[f.index]}]")
+    return msgs

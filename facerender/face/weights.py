@@ -1,0 +1,161 @@
+"""Per-vertex weight fields the deformation is made of: FAP region masks, the jaw field, the neck blend.
+
+All fields are computed from a model's regions, neutral positions and feature points, so they work the
+same for the shipped face and for a user's mesh with a feature-point file. Masks are hard across the
+mouth slit and the eye openings (the opposite lip and the eyeballs are exactly 0) and soft elsewhere.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .regions import ID, member
+from .shapes import raised_cosine, smoothstep
+
+MIDLINE_BLEND = 0.004  # metres: a left FAP fades to 0 over this distance across the midline
+
+
+def _near_region(model, names, radius: float) -> np.ndarray:
+    """1 on the region, falling (raised cosine) to 0 at ``radius`` from it: a soft version of the region."""
+    from scipy.spatial import cKDTree
+
+    sel = member(model.region, names)
+    out = sel.astype(np.float64)
+    if not sel.any():
+        return out
+    tree = cKDTree(model.vertices[sel])
+    d, _ = tree.query(model.vertices[~sel], distance_upper_bound=radius)
+    out[~sel] = raised_cosine(np.where(np.isfinite(d), d / radius, 1.0))
+    return out
+
+
+def mouth_line_y(model) -> float:
+    """Height of the line where the lips meet (between 2.2 and 2.3)."""
+    return 0.5 * (float(model.fp("2.2")[1]) + float(model.fp("2.3")[1]))
+
+
+def lidness(model) -> np.ndarray:
+    """1 on the eyelids, fading to 0 within 3 mm: masks FAPs that must not drag a lid off its eyeball."""
+    key = "lidness"
+    if key not in model._cache:
+        model._cache[key] = _near_region(model, ("upper_lid_l", "upper_lid_r", "lower_lid_l", "lower_lid_r"), 0.003)
+    return model._cache[key]
+
+
+def mouth_side(model) -> np.ndarray:
+    """+1 above the mouth line, -1 below: hard on the lips and mouth bag, a 6 mm soft ramp elsewhere."""
+    y = model.vertices[:, 1]
+    ym = mouth_line_y(model)
+    s = 2 * smoothstep(ym - 0.003, ym + 0.003, y) - 1
+    s = np.where(member(model.region, ("upper_lip", "mouth_upper", "teeth_upper")), 1.0, s)
+    s = np.where(member(model.region, ("lower_lip", "mouth_lower", "teeth_lower", "tongue", "chin")), -1.0, s)
+    return s
+
+
+def region_mask(model, name: str) -> np.ndarray:
+    """The (V,) mask of a FAP mask name from ``data/face/falloff.csv``."""
+    key = f"mask:{name}"
+    if key in model._cache:
+        return model._cache[key]
+    reg = model.region
+    skin = member(reg, ("scalp", "forehead", "brow_l", "brow_r", "upper_lid_l", "upper_lid_r", "lower_lid_l",
+                        "lower_lid_r", "nose", "cheek_l", "cheek_r", "upper_lip", "lower_lip", "chin", "jaw_l",
+                        "jaw_r", "neck")).astype(np.float64)
+    not_lid = 1.0 - lidness(model)
+    side = mouth_side(model)
+    up = 0.5 * (1 + side)
+    lo = 0.5 * (1 - side)
+    bag_up = member(reg, ("mouth_upper",)).astype(np.float64)
+    bag_lo = member(reg, ("mouth_lower",)).astype(np.float64)
+    if name == "upper_mouth":
+        m = (skin * not_lid + bag_up) * up
+        m = np.where(member(reg, ("lower_lip", "mouth_lower", "chin")), 0.0, m)
+    elif name == "lower_mouth":
+        m = (skin * not_lid + bag_lo) * lo
+        m = np.where(member(reg, ("upper_lip", "mouth_upper")), 0.0, m)
+    elif name == "mouth":
+        m = skin * not_lid + bag_up + bag_lo
+    elif name == "chin":
+        m = (skin * not_lid + bag_lo) * lo
+        m = np.where(member(reg, ("upper_lip", "mouth_upper")), 0.0, m)
+    elif name in ("brows", "cheeks", "nose"):
+        m = skin * not_lid
+        if name == "brows":
+            m = m * np.where(member(reg, ("upper_lip", "lower_lip", "chin")), 0.0, 1.0)
+    elif name == "tongue":
+        m = member(reg, ("tongue",)).astype(np.float64)
+    elif name in ("ear_l", "ear_r"):
+        m = np.maximum(member(reg, (name,)).astype(np.float64), skin * not_lid)
+    elif name in ("eye_l", "eye_r"):
+        m = np.maximum(member(reg, (f"eyeball_{name[-1]}",)).astype(np.float64), skin)
+    else:
+        raise KeyError(name)
+    model._cache[key] = m
+    return m
+
+
+def side_weight(model, side: str) -> np.ndarray:
+    """1 on the FAP's own side of the face, 0 on the other, a narrow blend across the midline."""
+    x = model.vertices[:, 0]
+    if side == "left":
+        return smoothstep(-MIDLINE_BLEND, MIDLINE_BLEND, x)
+    if side == "right":
+        return smoothstep(MIDLINE_BLEND, -MIDLINE_BLEND, x)
+    return np.ones(len(x))
+
+
+def jaw_weight(model) -> np.ndarray:
+    """How much each vertex follows the mandible: 1 for the chin, lower lip, lower teeth and tongue; 0 above.
+
+    A geometric field, continuous over the skin: below the lip line in front, below the line from the
+    lip corners back to the hinge at the sides, fading under the chin into the neck and behind the hinge.
+    """
+    key = "jaw_weight"
+    if key in model._cache:
+        return model._cache[key]
+    v = model.vertices
+    x, y, z = v[:, 0], v[:, 1], v[:, 2]
+    reg = model.region
+    ym = mouth_line_y(model)
+    hinge = np.asarray(model.pivots.get("jaw_hinge", _default_hinge(model)), dtype=np.float64)
+    xc = 0.5 * (float(model.fp("2.4")[0]) - float(model.fp("2.5")[0]))
+    zc = 0.5 * (float(model.fp("2.4")[2]) + float(model.fp("2.5")[2]))
+    # reference line: the lip line in front, rising to the hinge behind the mouth corners
+    t = np.clip((zc - z) / max(zc - hinge[2], 1e-6), 0.0, 1.0)
+    y_ref = ym + (hinge[1] - ym) * t
+    lower_side = member(reg, ("lower_lip", "mouth_lower", "chin", "teeth_lower", "tongue"))
+    yy = np.where(lower_side, np.minimum(y, y_ref - 1e-4), y)
+    u = smoothstep(0.3 * xc, 1.6 * xc, np.abs(x))
+    top = y_ref + 0.006 * u
+    bottom = y_ref - 1e-4 - 0.02 * u
+    w = smoothstep(top, bottom, yy)
+    w = w * smoothstep(hinge[2] - 0.012, hinge[2] + 0.006, z)
+    # under the chin: fade into the neck below the line from the chin bottom to the jaw angles
+    chin = model.fp("2.1")
+    ang = model.fp("2.13") if "2.13" in model.fp_positions else chin + [0.055, 0.03, -0.05]
+    s = np.clip((chin[2] - z) / max(chin[2] - ang[2], 1e-6), 0.0, 1.0)
+    y_under = chin[1] + (ang[1] - chin[1]) * s
+    w = w * smoothstep(y_under - 0.022, y_under - 0.002, y)
+    w = np.where(member(reg, ("teeth_lower", "tongue")), 1.0, w)
+    w = np.where(member(reg, ("upper_lip", "mouth_upper", "teeth_upper", "eyeball_l", "eyeball_r", "ear_l",
+                               "ear_r", "nose", "upper_lid_l", "upper_lid_r", "lower_lid_l", "lower_lid_r")), 0.0, w)
+    model._cache[key] = w
+    return w
+
+
+def _default_hinge(model):
+    """A jaw hinge for meshes without one: in front of the ears at the height of the jaw angles + 3 cm."""
+    if "2.13" in model.fp_positions and "2.14" in model.fp_positions:
+        a, b = model.fp("2.13"), model.fp("2.14")
+        return [0.0, 0.5 * (a[1] + b[1]) + 0.045, 0.5 * (a[2] + b[2]) + 0.01]
+    c = model.fp("2.1")
+    return [0.0, c[1] + 0.08, c[2] - 0.09]
+
+
+def head_weight(model) -> np.ndarray:
+    """1 above the head pivot 7.1, fading to 0 at the bottom of the neck (the neck bends, its base holds)."""
+    key = "head_weight"
+    if key not in model._cache:
+        y = model.vertices[:, 1]
+        pivot_y = float(model.fp("7.1")[1]) if "7.1" in model.fp_positions else float(np.percentile(y, 20))
+        model._cache[key] = smoothstep(y.min(), pivot_y, y)
+    return model._cache[key]
