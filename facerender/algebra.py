@@ -277,11 +277,11 @@ def _mask_array(m, n_rows: int | None, what: str) -> np.ndarray | None:
     return masks.as_bits(m, what)
 
 
-def _conflict_message(values_a, values_b, prio, rows, cols, what_a, what_b, batch: bool) -> str:
+def _conflict_message(values_a, values_b, prio, rows, cols, what_a, what_b, batch: bool, offset: int = 0) -> str:
     names = []
     for r, i in list(zip(rows, cols))[:5]:
         f = faps.low_level()[int(i)]
-        at = f"state {int(r)}: " if batch else ""
+        at = f"state {int(r) + offset}: " if batch else ""
         names.append(f"{at}FAP {f.number} {f.name} ({what_a} {int(values_a[r, i])}, "
                      f"{what_b} {int(values_b[r, i])}, both priority {int(prio[r, i])})")
     more = f" and {len(rows) - 5} more" if len(rows) > 5 else ""
@@ -289,38 +289,74 @@ def _conflict_message(values_a, values_b, prio, rows, cols, what_a, what_b, batc
             "; give one operand a higher priority or mask one of them out there")
 
 
-def overlap_batch(a, b, mask_a=None, mask_b=None, prio_a=0, prio_b=0, *, names=("A", "B")):
+def overlap_batch(a, b, mask_a=None, mask_b=None, prio_a=0, prio_b=0, *, names=("A", "B"),
+                  return_priority=True, out=None):
     """Overlapper on batches: per FAP the non-zero masked operand wins; if both are non-zero, the higher priority.
 
-    Returns ``(values, priority)``, both int64 (N, 66): ``priority`` is, per FAP, the priority of the
-    operand the value came from (for FAPs zero in both: the larger of the two, which never matters).
-    Masks are (66,) or (N, 66) 0/1, priorities scalar, (66,) or (N, 66). Equal priorities where both
-    masked operands are non-zero raise ``AlgebraError`` naming the FAPs.
+    Returns ``(values, priority)``, both int64 (N, 66) (only ``values`` with ``return_priority=False``):
+    ``priority`` is, per FAP, the priority of the operand the value came from (for FAPs zero in both:
+    the larger of the two, which never matters). Masks are (66,) or (N, 66) 0/1, priorities scalar,
+    (66,) or (N, 66). Equal priorities where both masked operands are non-zero raise ``AlgebraError``
+    naming the state and the FAPs.
     """
     a, b = _batch(a, f"overlap operand {names[0]}"), _batch(b, f"overlap operand {names[1]}")
     n = _rows((a, b), "overlap")
+    batch = a.ndim == 2 or b.ndim == 2
     ma = _mask_array(mask_a, n, f"overlap mask of {names[0]}")
     mb = _mask_array(mask_b, n, f"overlap mask of {names[1]}")
     pa = _priorities(prio_a, n, f"overlap priority of {names[0]}")
     pb = _priorities(prio_b, n, f"overlap priority of {names[1]}")
-    a2 = np.broadcast_to(a, (n, N))
-    b2 = np.broadcast_to(b, (n, N))
-    if ma is not None:
-        a2 = np.where(ma, a2, 0)
-    if mb is not None:
-        b2 = np.where(mb, b2, 0)
-    nz_a, nz_b = a2 != 0, b2 != 0
-    both = nz_a & nz_b
-    if both.any():
-        tie = both & (pa == pb)
-        if tie.any():
-            rows, cols = np.nonzero(tie)
-            prio = np.broadcast_to(pa, (n, N))
-            raise AlgebraError(_conflict_message(a2, b2, prio, rows, cols, names[0], names[1], n > 1 or a.ndim == 2))
-    take_b = nz_b & ~(nz_a & (pa > pb))
-    values = np.where(take_b, b2, a2)
-    priority = np.where(take_b, pb, np.where(nz_a, pa, np.maximum(pa, pb)))
-    return values, np.broadcast_to(priority, (n, N)).astype(np.int64, copy=False)
+    per_row_prio = pa.ndim == 2 or pb.ndim == 2
+    if not per_row_prio:  # one priority per FAP for every state: compare them once
+        pa, pb = np.broadcast_to(pa, (N,)), np.broadcast_to(pb, (N,))
+        gt_all, tie_cols = pa > pb, np.flatnonzero(pa == pb)
+        pmax = np.maximum(pa, pb)
+    values = _out(out, n, "overlap_batch")
+    priority = np.empty((n, N), dtype=np.int64) if return_priority else None
+    c = max(1, min(_CHUNK, n))
+    buf_a, buf_b = np.empty((c, N), dtype=np.int64), np.empty((c, N), dtype=np.int64)
+    nza_buf, nzb_buf = np.empty((c, N), dtype=bool), np.empty((c, N), dtype=bool)
+    x_buf, y_buf = np.empty((c, N), dtype=bool), np.empty((c, N), dtype=bool)
+    for i in range(0, n, c):
+        j = min(i + c, n)
+        k = j - i
+        A, B = np.broadcast_to(_chunk(a, i, j), (k, N)), np.broadcast_to(_chunk(b, i, j), (k, N))
+        if ma is not None:
+            A = np.multiply(A, _chunk(ma, i, j), out=buf_a[:k])
+        if mb is not None:
+            B = np.multiply(B, _chunk(mb, i, j), out=buf_b[:k])
+        nza, nzb = np.not_equal(A, 0, out=nza_buf[:k]), np.not_equal(B, 0, out=nzb_buf[:k])
+        if per_row_prio:
+            PA, PB = np.broadcast_to(_chunk(pa, i, j), (k, N)), np.broadcast_to(_chunk(pb, i, j), (k, N))
+            gt = PA > PB
+            tie = nza & nzb & (PA == PB)
+            if tie.any():
+                rows, cols = np.nonzero(tie)
+                raise AlgebraError(_conflict_message(A, B, PA, rows, cols, names[0], names[1], batch, i))
+        else:
+            gt = gt_all
+            if tie_cols.size:
+                tie = nza[:, tie_cols] & nzb[:, tie_cols]
+                if tie.any():
+                    rows, cc = np.nonzero(tie)
+                    cols = tie_cols[cc]
+                    order = np.lexsort((cols, rows))
+                    raise AlgebraError(_conflict_message(A, B, np.broadcast_to(pa, (k, N)), rows[order], cols[order],
+                                                         names[0], names[1], batch, i))
+        # A wins where it is present and B is not, or where A has the higher priority and B is absent or
+        # both are present; for FAPs absent from both this picks the larger priority.
+        x = np.greater(nza, nzb, out=x_buf[:k])  # A present, B absent
+        y = np.greater_equal(nza, nzb, out=y_buf[:k])  # not (B present, A absent)
+        np.logical_and(y, gt, out=y)
+        a_wins = np.logical_or(x, y, out=x)
+        dst = values[i:j]
+        np.copyto(dst, B)
+        np.copyto(dst, A, where=a_wins)
+        if return_priority:
+            pdst = priority[i:j]
+            np.copyto(pdst, _chunk(pb, i, j) if per_row_prio else pb)
+            np.copyto(pdst, _chunk(pa, i, j) if per_row_prio else pa, where=a_wins)
+    return (values, priority) if return_priority else values
 
 
 # --------------------------------------------------------------------------------------------------

@@ -338,3 +338,40 @@ def test_overlap_batch_matches_layers_and_reports_rows():
         assert np.array_equal(vals[i], r.state.values) and np.array_equal(prio[i], r.priority)
     with pytest.raises(AlgebraError, match="state 0: FAP"):
         overlap_batch(a, b, None, None, 0, 0)
+
+
+def _reference_overlap(a, b, ma, mb, pa, pb):
+    """The overlapper written the obvious way (whole-array np.where), to check the chunked kernel."""
+    a, b = np.where(ma, a, 0), np.where(mb, b, 0)
+    pa, pb = np.broadcast_to(pa, a.shape), np.broadcast_to(pb, a.shape)
+    take_b = (b != 0) & ~((a != 0) & (pa > pb))
+    prio = np.where(take_b, pb, np.where(a != 0, pa, np.maximum(pa, pb)))
+    return np.where(take_b, b, a), prio
+
+
+@pytest.mark.parametrize("per_row", [False, True])
+def test_overlap_batch_equals_a_plain_reference(per_row):
+    rng = np.random.default_rng(4)
+    n = 5000  # several chunks
+    a = rng.integers(-2, 3, size=(n, N)) * rng.integers(1, 100, size=(n, N))
+    b = rng.integers(-2, 3, size=(n, N))
+    ma = rng.random((n, N)) < 0.7 if per_row else masks.get("mouth") | masks.get("eyes")
+    mb = rng.random(N) < 0.5
+    shape = (n, N) if per_row else (N,)
+    pa = rng.integers(0, 3, size=shape)
+    pb = np.where(pa == 1, 2, rng.integers(0, 2, size=shape))
+    pb = np.where(pb == pa, pa + 1, pb)
+    vals, prio = overlap_batch(a, b, ma, mb, pa, pb)
+    ref_v, ref_p = _reference_overlap(a, b, np.asarray(ma), mb, pa, pb)
+    assert np.array_equal(vals, ref_v) and np.array_equal(prio, ref_p)
+    assert np.array_equal(overlap_batch(a, b, ma, mb, pa, pb, return_priority=False), ref_v)
+
+
+def test_overlap_batch_conflict_reports_the_state_across_chunks():
+    a = np.zeros((5000, N), dtype=np.int64)
+    b = np.zeros((5000, N), dtype=np.int64)
+    a[4321, 5] = b[4321, 5] = 1
+    with pytest.raises(AlgebraError, match="state 4321: FAP 8 lower_t_lip_lm"):
+        overlap_batch(a, b)
+    with pytest.raises(AlgebraError, match="state 4321: FAP 8"):
+        overlap_batch(a, b, None, None, np.zeros((5000, N), dtype=int), 0)

@@ -1,0 +1,112 @@
+"""Benchmark: the batched operators vs a straightforward per-state, per-FAP Python loop, in one process.
+
+    python benchmarks/bench_algebra.py [--states 100000] [--loop-states 10000] [--repeat 5]
+
+Prints states per second for sum, amplify and overlap (with the default domain check and with
+on_range="allow"), the per-state loop's rate and the ratio. The loop runs on the first
+``--loop-states`` states (a rate does not depend on the count) and its results are checked to equal
+the batched ones, so the baseline computes the same thing. Targets (issue 6): >= 3 M states/s for
+sum and amplify on a 2-core machine, and >= 30x the loop.
+"""
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import numpy as np
+
+from facerender import domains, faps
+from facerender.algebra import add_batch, amplify_batch, overlap_batch, sum_weights
+
+N = faps.N_FAPS
+
+
+def best_time(fn, repeat: int) -> float:
+    fn()  # warm up (allocations, caches)
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+# ---- the baseline: what one writes without numpy batches -----------------------------------------
+
+def loop_add(s_rows, t_rows, v):
+    ws, wt = sum_weights(v)
+    return [[round(ws * a + wt * b) for a, b in zip(s, t)] for s, t in zip(s_rows, t_rows)]
+
+
+def loop_amplify(s_rows, w):
+    return [[round(w * a) for a in s] for s in s_rows]
+
+
+def loop_overlap(a_rows, b_rows, pa, pb):
+    """Values and, per FAP, the priority each value came from (what the overlapper returns)."""
+    out, prio = [], []
+    for a, b in zip(a_rows, b_rows):
+        row, prow = [], []
+        for x, y, p, q in zip(a, b, pa, pb):
+            if x != 0 and y != 0:
+                if p == q:
+                    raise ValueError("equal priorities")
+                a_wins = p > q
+            elif x != 0 or y != 0:
+                a_wins = x != 0
+            else:
+                a_wins = p > q
+            row.append(x if a_wins else y)
+            prow.append(p if a_wins else q)
+        out.append(row)
+        prio.append(prow)
+    return out, prio
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--states", type=int, default=100_000)
+    ap.add_argument("--loop-states", type=int, default=10_000)
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args()
+    n, m = args.states, min(args.loop_states, args.states)
+
+    rng = np.random.default_rng(0)
+    hum = domains.get("human")  # realistic values, inside every domain
+    s = rng.integers(hum.lo, hum.hi + 1, size=(n, N))
+    t = rng.integers(hum.lo, hum.hi + 1, size=(n, N))
+    t[rng.random((n, N)) < 0.5] = 0  # overlap needs zeros to pick through
+    pa = rng.permutation(N)  # per-FAP priorities, never equal between the operands
+    pb = (pa + 1) % N
+    out = np.empty((n, N), dtype=np.int64)
+    s_rows, t_rows = s[:m].tolist(), t[:m].tolist()
+    pa_l, pb_l = pa.tolist(), pb.tolist()
+
+    cases = [
+        ("sum  S +_0.3 T", lambda: add_batch(s, t, 0.3, out=out),
+         lambda: add_batch(s, t, 0.3, on_range="allow", out=out),
+         lambda: loop_add(s_rows, t_rows, 0.3), lambda: add_batch(s[:m], t[:m], 0.3)),
+        ("amplify 0.7 * S", lambda: amplify_batch(s, 0.7, out=out),
+         lambda: amplify_batch(s, 0.7, on_range="allow", out=out),
+         lambda: loop_amplify(s_rows, 0.7), lambda: amplify_batch(s[:m], 0.7)),
+        ("overlap S Ω T", lambda: overlap_batch(s, t, None, None, pa, pb, out=out), None,
+         lambda: loop_overlap(s_rows, t_rows, pa_l, pb_l), lambda: overlap_batch(s[:m], t[:m], None, None, pa, pb)),
+    ]
+    print(f"facerender algebra benchmark: {n} states x {N} FAPs, loop baseline on {m} states, "
+          f"best of {args.repeat}; numpy {np.__version__}, Python {platform.python_version()}")
+    print(f"{'operator':<18}{'batched M states/s':>20}{'  (no domain check)':>20}{'loop k states/s':>17}{'ratio':>9}")
+    for name, batched, unchecked, loop, subset in cases:
+        got = np.asarray(loop(), dtype=np.int64)
+        if not np.array_equal(got, subset()):
+            raise SystemExit(f"{name}: the loop and the batched operator disagree; the benchmark is void")
+        tb = best_time(batched, args.repeat)
+        tu = best_time(unchecked, args.repeat) if unchecked else None
+        tl = best_time(loop, max(1, args.repeat // 2))
+        rate_b, rate_l = n / tb, m / tl
+        rate_u = f"{n / tu / 1e6:>20.2f}" if tu else f"{'-':>20}"
+        print(f"{name:<18}{rate_b / 1e6:>20.2f}{rate_u}{rate_l / 1e3:>17.1f}{rate_b / rate_l:>8.0f}x")
+
+
+if __name__ == "__main__":
+    main()
