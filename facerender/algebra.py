@@ -27,6 +27,7 @@ from .errors import AlgebraError, FacerenderError
 
 N = faps.N_FAPS
 _CHUNK = 2048  # rows per kernel step: the float buffers stay in the L2 cache
+_OVERLAP_CHUNK = 512  # the overlap kernel keeps six buffers per step
 
 __all__ = [
     "FacialState", "Layer", "add", "blend", "amplify", "overlap", "overlap_all", "negate",
@@ -313,10 +314,13 @@ def overlap_batch(a, b, mask_a=None, mask_b=None, prio_a=0, prio_b=0, *, names=(
         pmax = np.maximum(pa, pb)
     values = _out(out, n, "overlap_batch")
     priority = np.empty((n, N), dtype=np.int64) if return_priority else None
-    c = max(1, min(_CHUNK, n))
+    c = max(1, min(_OVERLAP_CHUNK, n))
     buf_a, buf_b = np.empty((c, N), dtype=np.int64), np.empty((c, N), dtype=np.int64)
     nza_buf, nzb_buf = np.empty((c, N), dtype=bool), np.empty((c, N), dtype=bool)
     x_buf, y_buf = np.empty((c, N), dtype=bool), np.empty((c, N), dtype=bool)
+    w_buf, d_buf = np.empty((c, N), dtype=np.int64), np.empty((c, N), dtype=np.int64)
+    if not per_row_prio:
+        dprio = pa - pb
     for i in range(0, n, c):
         j = min(i + c, n)
         k = j - i
@@ -349,13 +353,22 @@ def overlap_batch(a, b, mask_a=None, mask_b=None, prio_a=0, prio_b=0, *, names=(
         y = np.greater_equal(nza, nzb, out=y_buf[:k])  # not (B present, A absent)
         np.logical_and(y, gt, out=y)
         a_wins = np.logical_or(x, y, out=x)
-        dst = values[i:j]
-        np.copyto(dst, B)
-        np.copyto(dst, A, where=a_wins)
+        # Select arithmetically, B + (A - B) * w with w in {0, 1}: masked copies (np.where, copyto
+        # where=) branch per element and are ~10x slower on irregular masks.
+        w = w_buf[:k]
+        np.copyto(w, a_wins)
+        d = np.subtract(A, B, out=d_buf[:k])
+        np.multiply(d, w, out=d)
+        np.add(d, B, out=values[i:j])
         if return_priority:
             pdst = priority[i:j]
-            np.copyto(pdst, _chunk(pb, i, j) if per_row_prio else pb)
-            np.copyto(pdst, _chunk(pa, i, j) if per_row_prio else pa, where=a_wins)
+            if per_row_prio:
+                np.subtract(PA, PB, out=d)
+                np.multiply(d, w, out=d)
+                np.add(d, PB, out=pdst)
+            else:
+                np.multiply(w, dprio, out=pdst)
+                np.add(pdst, pb, out=pdst)
     return (values, priority) if return_priority else values
 
 
