@@ -236,6 +236,12 @@ def _parse_data(line, bits, source, high_level):
     return (int(frame_no), low_vals), hl
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_fap(path: str | os.PathLike, values, *, fps: float = 25.0, name: str | None = None, overwrite: bool = False) -> Path:
     """Write ``values`` ((N, 66) ints, FAP 3..68) as a standard .fap file (version 2.1, all low-level FAPs set).
 
@@ -267,6 +273,7 @@ def write_fap(path: str | os.PathLike, values, *, fps: float = 25.0, name: str |
     try:
         with os.fdopen(fd, "w", newline="\n") as fh:
             fh.write("\n".join(out) + "\n")
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; a user's file gets the usual mode
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -1,9 +1,11 @@
 """``facerender animate``: envelopes and .fap files to .fap/GIF/MP4, with clear errors."""
+import numpy as np
 import pytest
+from PIL import Image
 
 from facerender import faps
 from facerender.cli import main
-from facerender.fapfile import read_fap
+from facerender.fapfile import read_fap, write_fap
 
 
 def run(*args):
@@ -19,6 +21,22 @@ def test_expression_envelope_to_fap_stream(tmp_path, capsys):
     assert s.fps == 10 and len(jaw) == 7
     assert jaw[0] == 0 and jaw[2] == 600 and jaw[4] == 600 and jaw[-1] == 0
     assert "7 frames" in capsys.readouterr().out
+
+
+def test_fap_file_to_gif(tmp_path):
+    src = tmp_path / "in.fap"
+    values = np.zeros((3, 66), dtype=np.int64)
+    values[:, faps.index("open_jaw")] = [0, 400, 800]
+    write_fap(src, values, fps=5)
+    out = tmp_path / "out.gif"
+    assert run("animate", "--fap", str(src), "--size", "64", "-o", str(out)) == 0
+    with Image.open(out) as im:
+        assert im.n_frames == 3 and im.size == (64, 64)
+        im.seek(0)
+        first = np.asarray(im.convert("RGB")).astype(int)
+        im.seek(2)
+        last = np.asarray(im.convert("RGB")).astype(int)
+    assert np.abs(first - last).sum() > 0  # the jaw moved
 
 
 @pytest.mark.parametrize(

@@ -117,6 +117,7 @@ def test_write_then_read_round_trip_and_no_silent_overwrite(tmp_path):
         s = read_fap(path)
     np.testing.assert_array_equal(s.values, values)
     assert s.fps == 30 and s.name == "round_trip" and s.mask.all()
+    assert path.stat().st_mode & 0o044  # readable by others, as any file the user makes (not mkstemp's 0600)
     with pytest.raises(FapFileError, match="exists"):
         write_fap(path, values)
     write_fap(path, values[:2], overwrite=True)
