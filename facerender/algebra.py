@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
+import threading
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -28,6 +30,7 @@ from .errors import AlgebraError, FacerenderError
 N = faps.N_FAPS
 _CHUNK = 2048  # rows per kernel step: the float buffers stay in the L2 cache
 _OVERLAP_CHUNK = 512  # the overlap kernel keeps six buffers per step
+_PARALLEL_ROWS = 32768  # from this many states on, the kernels split the rows across threads
 
 __all__ = [
     "FacialState", "Layer", "add", "blend", "amplify", "overlap", "overlap_all", "negate",
@@ -121,6 +124,49 @@ def _out(out, n: int, what: str) -> np.ndarray:
     return out
 
 
+def _threads() -> int:
+    """Worker threads for big batches: FACERENDER_THREADS, else min(2, CPUs); 1 disables."""
+    env = os.environ.get("FACERENDER_THREADS", "").strip()
+    if env:
+        try:
+            return max(1, int(env))
+        except ValueError:
+            raise AlgebraError(f"FACERENDER_THREADS must be a whole number, got {env!r}") from None
+    return max(1, min(2, os.cpu_count() or 1))
+
+
+def _run_rows(n: int, chunk: int, make_step) -> None:
+    """Run ``step(i, j)`` over row chunks [i, j) of a batch of ``n`` rows.
+
+    ``make_step()`` builds one step function with its own scratch buffers. Batches of at least
+    ``_PARALLEL_ROWS`` rows are split into contiguous parts, one thread each (numpy releases the GIL
+    inside ufuncs). Threads are started per call, never pooled, so a later fork stays safe. Each
+    row is computed by the same operations either way, so results do not depend on the split; of
+    several errors the one for the earliest rows is raised.
+    """
+    k = _threads() if n >= _PARALLEL_ROWS else 1
+    bounds = [round(n * p / k) // chunk * chunk for p in range(k)] + [n]
+
+    def run(part: int, errors: list) -> None:
+        try:
+            step = make_step()
+            for i in range(bounds[part], bounds[part + 1], chunk):
+                step(i, min(i + chunk, bounds[part + 1]))
+        except BaseException as exc:  # re-raised in the calling thread, in row order
+            errors[part] = exc
+
+    errors: list = [None] * k
+    workers = [threading.Thread(target=run, args=(p, errors), daemon=True) for p in range(1, k)]
+    for w in workers:
+        w.start()
+    run(0, errors)
+    for w in workers:
+        w.join()
+    for exc in errors:
+        if exc is not None:
+            raise exc
+
+
 def _finish(buf: np.ndarray, dst: np.ndarray, dom, on_range: str, what: str, offset: int | None) -> None:
     """Round ``buf`` once (half to even) straight into the int64 ``dst`` and apply the domain policy there.
 
@@ -145,7 +191,7 @@ def add_batch(s, t, v=0.5, *, domain="standard", on_range="error", out=None) -> 
     s, t = _batch(s, "add operand S"), _batch(t, "add operand T")
     n = _rows((s, t), "add")
     single = s.ndim == 1 and t.ndim == 1
-    if isinstance(v, np.ndarray) and v.ndim == 1:
+    if not isinstance(v, str) and np.ndim(v) == 1:
         ws, wt = sum_weights(_weights_array(v, n, "add weight v"))
         ws, wt = ws[:, None], wt[:, None]
         per_row = True
@@ -154,14 +200,19 @@ def add_batch(s, t, v=0.5, *, domain="standard", on_range="error", out=None) -> 
         ws, wt = sum_weights(_unit_weight(v, "add weight v"))
     res = _out(out, n, "add_batch")
     c = max(1, min(_CHUNK, n))
-    buf, tmp = np.empty((c, N)), np.empty((c, N))
-    for i in range(0, n, c):
-        j = min(i + c, n)
-        b, u = buf[: j - i], tmp[: j - i]
-        np.multiply(_chunk(s, i, j), _chunk(ws, i, j) if per_row else ws, out=b)
-        np.multiply(_chunk(t, i, j), _chunk(wt, i, j) if per_row else wt, out=u)
-        b += u
-        _finish(b, res[i:j], dom, on_range, "add result", None if single else i)
+
+    def make_step():
+        buf, tmp = np.empty((c, N)), np.empty((c, N))
+
+        def step(i, j):
+            b, u = buf[: j - i], tmp[: j - i]
+            np.multiply(_chunk(s, i, j), _chunk(ws, i, j) if per_row else ws, out=b)
+            np.multiply(_chunk(t, i, j), _chunk(wt, i, j) if per_row else wt, out=u)
+            b += u
+            _finish(b, res[i:j], dom, on_range, "add result", None if single else i)
+        return step
+
+    _run_rows(n, c, make_step)
     return res
 
 
@@ -180,12 +231,17 @@ def amplify_batch(s, w, *, domain="standard", on_range="error", out=None) -> np.
             raise AlgebraError(f"amplify weight {w!r} times a value of {top} overflows a 64-bit integer")
     res = _out(out, n, "amplify_batch")
     c = max(1, min(_CHUNK, n))
-    buf = np.empty((c, N))
-    for i in range(0, n, c):
-        j = min(i + c, n)
-        b = buf[: j - i]
-        np.multiply(s[i:j], w, out=b)
-        _finish(b, res[i:j], dom, on_range, "amplify result", None if single else i)
+
+    def make_step():
+        buf = np.empty((c, N))
+
+        def step(i, j):
+            b = buf[: j - i]
+            np.multiply(s[i:j], w, out=b)
+            _finish(b, res[i:j], dom, on_range, "amplify result", None if single else i)
+        return step
+
+    _run_rows(n, c, make_step)
     return res
 
 
@@ -231,20 +287,25 @@ def blend_batch(states, weights, *, domain="standard", on_range="error", out=Non
     single = all(x.ndim == 1 for x in ops)
     res = _out(out, n, "blend_batch")
     c = max(1, min(_CHUNK, n))
-    buf, tmp = np.empty((c, N)), np.empty((c, N))
-    acc = np.empty((c, N), dtype=np.int64)
-    for i in range(0, n, c):
-        j = min(i + c, n)
-        b, u, a = buf[: j - i], tmp[: j - i], acc[: j - i]
-        b.fill(0.0)
-        for w, members in terms:
-            np.copyto(a, _chunk(ops[members[0]], i, j))
-            for m in members[1:]:
-                a += _chunk(ops[m], i, j)
-            np.copyto(u, a)
-            u *= w
-            b += u
-        _finish(b, res[i:j], dom, on_range, "blend result", None if single else i)
+
+    def make_step():
+        buf, tmp = np.empty((c, N)), np.empty((c, N))
+        acc = np.empty((c, N), dtype=np.int64)
+
+        def step(i, j):
+            b, u, a = buf[: j - i], tmp[: j - i], acc[: j - i]
+            b.fill(0.0)
+            for w, members in terms:  # a few distinct weights, not states
+                np.copyto(a, _chunk(ops[members[0]], i, j))
+                for m in members[1:]:
+                    a += _chunk(ops[m], i, j)
+                np.copyto(u, a)
+                u *= w
+                b += u
+            _finish(b, res[i:j], dom, on_range, "blend result", None if single else i)
+        return step
+
+    _run_rows(n, c, make_step)
     return res
 
 
@@ -315,60 +376,65 @@ def overlap_batch(a, b, mask_a=None, mask_b=None, prio_a=0, prio_b=0, *, names=(
     values = _out(out, n, "overlap_batch")
     priority = np.empty((n, N), dtype=np.int64) if return_priority else None
     c = max(1, min(_OVERLAP_CHUNK, n))
-    buf_a, buf_b = np.empty((c, N), dtype=np.int64), np.empty((c, N), dtype=np.int64)
-    nza_buf, nzb_buf = np.empty((c, N), dtype=bool), np.empty((c, N), dtype=bool)
-    x_buf, y_buf = np.empty((c, N), dtype=bool), np.empty((c, N), dtype=bool)
-    w_buf, d_buf = np.empty((c, N), dtype=np.int64), np.empty((c, N), dtype=np.int64)
     if not per_row_prio:
         dprio = pa - pb
-    for i in range(0, n, c):
-        j = min(i + c, n)
-        k = j - i
-        A, B = np.broadcast_to(_chunk(a, i, j), (k, N)), np.broadcast_to(_chunk(b, i, j), (k, N))
-        if ma is not None:
-            A = np.multiply(A, _chunk(ma, i, j), out=buf_a[:k])
-        if mb is not None:
-            B = np.multiply(B, _chunk(mb, i, j), out=buf_b[:k])
-        nza, nzb = np.not_equal(A, 0, out=nza_buf[:k]), np.not_equal(B, 0, out=nzb_buf[:k])
-        if per_row_prio:
-            PA, PB = np.broadcast_to(_chunk(pa, i, j), (k, N)), np.broadcast_to(_chunk(pb, i, j), (k, N))
-            gt = PA > PB
-            tie = nza & nzb & (PA == PB)
-            if tie.any():
-                rows, cols = np.nonzero(tie)
-                raise AlgebraError(_conflict_message(A, B, PA, rows, cols, names[0], names[1], batch, i))
-        else:
-            gt = gt_all
-            if tie_cols.size:
-                tie = nza[:, tie_cols] & nzb[:, tie_cols]
-                if tie.any():
-                    rows, cc = np.nonzero(tie)
-                    cols = tie_cols[cc]
-                    order = np.lexsort((cols, rows))
-                    raise AlgebraError(_conflict_message(A, B, np.broadcast_to(pa, (k, N)), rows[order], cols[order],
-                                                         names[0], names[1], batch, i))
-        # A wins where it is present and B is not, or where A has the higher priority and B is absent or
-        # both are present; for FAPs absent from both this picks the larger priority.
-        x = np.greater(nza, nzb, out=x_buf[:k])  # A present, B absent
-        y = np.greater_equal(nza, nzb, out=y_buf[:k])  # not (B present, A absent)
-        np.logical_and(y, gt, out=y)
-        a_wins = np.logical_or(x, y, out=x)
-        # Select arithmetically, B + (A - B) * w with w in {0, 1}: masked copies (np.where, copyto
-        # where=) branch per element and are ~10x slower on irregular masks.
-        w = w_buf[:k]
-        np.copyto(w, a_wins)
-        d = np.subtract(A, B, out=d_buf[:k])
-        np.multiply(d, w, out=d)
-        np.add(d, B, out=values[i:j])
-        if return_priority:
-            pdst = priority[i:j]
+
+    def make_step():
+        buf_a, buf_b = np.empty((c, N), dtype=np.int64), np.empty((c, N), dtype=np.int64)
+        nza_buf, nzb_buf = np.empty((c, N), dtype=bool), np.empty((c, N), dtype=bool)
+        x_buf, y_buf = np.empty((c, N), dtype=bool), np.empty((c, N), dtype=bool)
+        w_buf, d_buf = np.empty((c, N), dtype=np.int64), np.empty((c, N), dtype=np.int64)
+
+        def step(i, j):
+            k = j - i
+            A, B = np.broadcast_to(_chunk(a, i, j), (k, N)), np.broadcast_to(_chunk(b, i, j), (k, N))
+            if ma is not None:
+                A = np.multiply(A, _chunk(ma, i, j), out=buf_a[:k])
+            if mb is not None:
+                B = np.multiply(B, _chunk(mb, i, j), out=buf_b[:k])
+            nza, nzb = np.not_equal(A, 0, out=nza_buf[:k]), np.not_equal(B, 0, out=nzb_buf[:k])
             if per_row_prio:
-                np.subtract(PA, PB, out=d)
-                np.multiply(d, w, out=d)
-                np.add(d, PB, out=pdst)
+                PA, PB = np.broadcast_to(_chunk(pa, i, j), (k, N)), np.broadcast_to(_chunk(pb, i, j), (k, N))
+                gt = PA > PB
+                tie = nza & nzb & (PA == PB)
+                if tie.any():
+                    rows, cols = np.nonzero(tie)
+                    raise AlgebraError(_conflict_message(A, B, PA, rows, cols, names[0], names[1], batch, i))
             else:
-                np.multiply(w, dprio, out=pdst)
-                np.add(pdst, pb, out=pdst)
+                gt = gt_all
+                if tie_cols.size:
+                    tie = nza[:, tie_cols] & nzb[:, tie_cols]
+                    if tie.any():
+                        rows, cc = np.nonzero(tie)
+                        cols = tie_cols[cc]
+                        order = np.lexsort((cols, rows))
+                        raise AlgebraError(_conflict_message(A, B, np.broadcast_to(pa, (k, N)), rows[order],
+                                                             cols[order], names[0], names[1], batch, i))
+            # A wins where it is present and B is not, or where A has the higher priority and B is
+            # absent or both are present; for FAPs absent from both this picks the larger priority.
+            x = np.greater(nza, nzb, out=x_buf[:k])  # A present, B absent
+            y = np.greater_equal(nza, nzb, out=y_buf[:k])  # not (B present, A absent)
+            np.logical_and(y, gt, out=y)
+            a_wins = np.logical_or(x, y, out=x)
+            # Select arithmetically, B + (A - B) * w with w in {0, 1}: masked copies (np.where,
+            # copyto where=) branch per element and are ~10x slower on irregular masks.
+            w = w_buf[:k]
+            np.copyto(w, a_wins)
+            d = np.subtract(A, B, out=d_buf[:k])
+            np.multiply(d, w, out=d)
+            np.add(d, B, out=values[i:j])
+            if return_priority:
+                pdst = priority[i:j]
+                if per_row_prio:
+                    np.subtract(PA, PB, out=d)
+                    np.multiply(d, w, out=d)
+                    np.add(d, PB, out=pdst)
+                else:
+                    np.multiply(w, dprio, out=pdst)
+                    np.add(pdst, pb, out=pdst)
+        return step
+
+    _run_rows(n, c, make_step)
     return (values, priority) if return_priority else values
 
 

@@ -134,7 +134,12 @@ def _describe(dom: Domain, values: np.ndarray, what: str, row_offset: int | None
     value_text = f"{int(value)}" if np.issubdtype(v.dtype, np.integer) or abs(value) < 1e18 else f"{value:g}"
     where = f"{what}, state {row_offset + r}" if values.ndim == 2 and row_offset is not None else what
     uni = "" if f.bidirectional else f" ({f.name} is unidirectional: only values >= 0)"
-    more = f" (and {len(rows) - 1} more value{'s' if len(rows) > 2 else ''} outside)" if len(rows) > 1 else ""
+    more = ""
+    if len(rows) > 1:
+        more = f" (and {len(rows) - 1} more value{'s' if len(rows) > 2 else ''} outside"
+        if values.ndim == 2 and row_offset is not None:
+            more += f" in states {row_offset}..{row_offset + len(v) - 1}"
+        more += ")"
     return (f"{where}: FAP {f.number} {f.name} = {value_text} is outside the {dom.name} domain "
             f"[{int(dom.lo[i])}, {int(dom.hi[i])}]{uni}{more}; pass on_range='clip' to clamp it "
             f"or on_range='allow' to keep it")

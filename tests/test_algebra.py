@@ -375,3 +375,32 @@ def test_overlap_batch_conflict_reports_the_state_across_chunks():
         overlap_batch(a, b)
     with pytest.raises(AlgebraError, match="state 4321: FAP 8"):
         overlap_batch(a, b, None, None, np.zeros((5000, N), dtype=int), 0)
+
+
+@pytest.mark.parametrize("threads", ["1", "2", "3"])
+def test_threaded_kernels_give_the_same_results_and_the_earliest_error(monkeypatch, threads):
+    from facerender import algebra
+
+    monkeypatch.setattr(algebra, "_PARALLEL_ROWS", 100)
+    monkeypatch.setenv("FACERENDER_THREADS", threads)
+    rng = np.random.default_rng(5)
+    s, t = _random_batch(rng, 7000), _random_batch(rng, 7000)
+    ws, wt = sum_weights(0.3)
+    assert np.array_equal(add_batch(s, t, 0.3), np.rint(ws * s + wt * t).astype(np.int64))
+    assert np.array_equal(amplify_batch(s, -0.7, on_range="allow"), np.rint(-0.7 * s).astype(np.int64))
+    assert np.array_equal(blend_batch([s, t], [0.25, 0.75]), np.rint(0.25 * s + 0.75 * t).astype(np.int64))
+    vals = overlap_batch(s, t, None, None, np.arange(N), np.arange(N)[::-1].copy())[0]
+    assert np.array_equal(vals, _reference_overlap(s, t, True, True, np.arange(N), np.arange(N)[::-1])[0])
+    z = np.zeros_like(s)
+    z[6500, 0] = z[1500, 0] = 100  # one in each thread's part
+    with pytest.raises(DomainError, match="state 1500: FAP 3 open_jaw = -100 is outside"):
+        amplify_batch(z, -1)
+
+
+def test_bad_thread_setting(monkeypatch):
+    from facerender import algebra
+
+    monkeypatch.setattr(algebra, "_PARALLEL_ROWS", 1)
+    monkeypatch.setenv("FACERENDER_THREADS", "many")
+    with pytest.raises(AlgebraError, match="FACERENDER_THREADS"):
+        amplify_batch(np.zeros((3, N), dtype=np.int64), 2)
