@@ -714,4 +714,6 @@ def evaluate(sentence: str, *, library: "Library | None" = None, domain: str = "
         from .library import default_library
 
         library = default_library()
+    elif not (callable(getattr(library, "lookup", None)) and callable(getattr(library, "names", None))):
+        raise LanguageError(f"library must be a facerender.library.Library, not {type(library).__name__}")
     return _Evaluator(library, domain, on_range).run(tree, sentence)

@@ -99,7 +99,7 @@ def test_asym_word_keeps_the_midline():
     ("-2 * smile", "(-2) * smile"),
     ("smile + anger + joy", "(smile + anger) + joy"),
     ("smile / 2", "0.5 * smile"),
-    ("2 * 1.5 * smile", "3 * smile"),
+    ("2 * 0.75 * smile", "1.5 * smile"),
     ("smile & anger & joy", "smile & (anger & joy)"),
 ])
 def test_precedence_table(sentence, same_as):
@@ -203,7 +203,7 @@ def test_definitions_with_defaults_keywords_and_nesting():
     lib.define("tw(E, w=2) = w * E")
     lib.define("both(A, B, v=0.5) = tw(A, w=1) +[v] tw(B, 1)")
     assert evaluate("tw(smile)", library=lib) == amplify(E("smile"), 2)
-    assert evaluate("tw(smile, 3)", library=lib) == amplify(E("smile"), 3)
+    assert evaluate("tw(smile, 1.5)", library=lib) == amplify(E("smile"), 1.5)
     assert evaluate("tw(w=-1, E=smile)", library=lib) == amplify(E("smile"), -1)
     assert evaluate("both(joy, anger, v=0.25)", library=lib) == add(E("joy"), E("anger"), 0.25)
 

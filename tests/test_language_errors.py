@@ -153,6 +153,10 @@ def test_non_string_input():
         parse(b"smile")
 
 
+def test_wrong_library_object():
+    assert "must be a facerender.library.Library" in str(error_of("smile", library="words.fr"))
+
+
 def test_unknown_domain_and_policy():
     assert "unknown domain" in str(error_of("smile", domain="cartoonish"))
     assert "unknown range policy" in str(error_of("smile", on_range="wrap"))
