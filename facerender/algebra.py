@@ -564,7 +564,16 @@ class FacialState:
             return "FacialState(neutral)"
         return "FacialState(" + ", ".join(f"{k}={v}" for k, v in items.items()) + ")"
 
-    # Python operators: the amplifier reads naturally as w * S; negation is -S.
+    # Python operators: the amplifier reads naturally as w * S; negation is -S. numpy must not try to
+    # broadcast over a state (np.array([2.0]) * S would make an object array): defer to our methods.
+    __array_ufunc__ = None
+
+    def __add__(self, other):
+        raise AlgebraError("S + T has no meaning without a weight: use add(S, T, v) for the paper's S +_v T, "
+                           "or blend([...], [...]) for a weighted mean")
+
+    __radd__ = __sub__ = __rsub__ = __add__
+
     def __mul__(self, w) -> "FacialState":
         if isinstance(w, (FacialState, Layer)):
             return NotImplemented

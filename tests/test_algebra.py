@@ -114,6 +114,17 @@ def test_add_amplify_blend_values():
     assert blend([s, t, FacialState.neutral()], [0.5, 0.25, 0.25]) == one(open_jaw=225, raise_l_cornerlip=30)
 
 
+def test_python_operators():
+    s = one(open_jaw=10)
+    assert np.float64(0.5) * s == s * np.int64(1) * 0.5 == one(open_jaw=5)
+    with pytest.raises(AlgebraError, match="without a weight"):
+        s + s
+    with pytest.raises(AlgebraError, match="amplify weight w"):
+        np.array([2.0]) * s
+    with pytest.raises(TypeError):
+        s * s
+
+
 def test_rounding_is_once_and_half_to_even():
     x = one(raise_l_cornerlip=1)
     three = one(raise_l_cornerlip=3)
