@@ -54,7 +54,6 @@ def probe(name: str) -> str | None:
     lib.eglGetDisplay.restype = ctypes.c_void_p
     lib.eglGetDisplay.argtypes = [ctypes.c_void_p]
     lib.eglInitialize.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
-    lib.eglTerminate.argtypes = [ctypes.c_void_p]
     query = lib.eglGetProcAddress(b"eglQueryDevicesEXT")
     get_platform_display = lib.eglGetProcAddress(b"eglGetPlatformDisplayEXT")
     if query and get_platform_display:  # the path pyrender takes: first EGL device
@@ -72,7 +71,8 @@ def probe(name: str) -> str | None:
         display = lib.eglGetDisplay(None)
     if not display or not lib.eglInitialize(display, None, None):
         return "EGL display does not initialise (is Mesa's DRI driver installed?)"
-    lib.eglTerminate(display)
+    # No eglTerminate: the display is one per device and process, and terminating it would kill the
+    # contexts of any renderer already using it; pyrender initialises this same display next.
     return None
 
 

@@ -103,3 +103,15 @@ def test_refuses_when_pyopengl_was_imported_for_another_platform(fresh):
 def test_installed_backends_probe_clean(name):
     # The CI image installs both (README); a failure here names what is missing.
     assert backends.probe(name) is None
+
+
+def test_probing_does_not_disturb_a_live_renderer():
+    import importlib
+
+    import numpy as np
+
+    R = importlib.import_module("facerender.render")
+    before = R.render(np.zeros(66, np.int64), size=32)
+    backends.probe("egl")  # used to eglTerminate the shared display, killing the renderer's context
+    backends.probe("osmesa")
+    assert np.array_equal(R.render(np.zeros(66, np.int64), size=32), before)

@@ -260,3 +260,36 @@ def test_transparent_edges_composite_to_the_direct_render(egg):
     edge = (rgba[..., 3] > 0) & (rgba[..., 3] < 255)
     assert edge.sum() > 20  # anti-aliased silhouette
     assert np.abs(composite - direct).max() <= 2.5
+
+
+# -- the real default face, through the per-process renderer ---------------------------------------------------
+
+
+@pytest.mark.parametrize("view", R.view_names())
+def test_default_face_views_are_lit_and_framed(view):
+    img = R.render(np.zeros(faps.N_FAPS, np.int64), size=128, view=view, background="#0000ff")
+    blue = np.array([0, 0, 255], np.uint8)
+    face = np.any(img != blue, axis=-1)
+    # framed on the head: nothing cut at the top or the sides (the neck continues below the frame)
+    assert not face[0].any() and not face[:, 0].any() and not face[:, -1].any()
+    assert face.mean() > 0.25, "the head is too small in the frame"
+    lum = img[face].astype(float).mean(axis=-1)
+    assert np.median(lum) > 90, "face too dark"
+    assert lum.std() > 12, "flat, unshaded"
+
+
+def test_default_face_front_shows_lips_and_eyes():
+    img = R.render(np.zeros(faps.N_FAPS, np.int64), size=192).astype(int)
+    r, g, b = img[..., 0], img[..., 1], img[..., 2]
+    lips = (r - g > 60) & (r > 150)
+    dark = img.sum(axis=-1) < 200  # irises, pupils, brows
+    ys, _ = np.nonzero(lips)
+    assert lips.sum() > 100 and 192 * 0.55 < ys.mean() < 192 * 0.9, "lips not visible where a mouth belongs"
+    dys, _ = np.nonzero(dark[: 192 * 6 // 10])
+    assert len(dys) > 40, "eyes and brows not visible"
+
+
+def test_render_signature_of_the_process_renderer():
+    sig = R.renderer_signature()
+    assert sig["backend"] == R.get_renderer().backend
+    assert sig["gl_renderer"] and sig["gl_version"] and sig["facerender"] != "not installed"
