@@ -68,16 +68,14 @@ def _brow_weight(rec, x, y):
     pts = np.array(b["points"])
     thick = np.array(b["thickness"])
     ax = np.abs(x)
-    xs = np.linspace(pts[0, 0], pts[-1, 0], 64)
+    xs = np.linspace(pts[0, 0], pts[-1, 0], 160)
     ys = interp_smooth(xs, pts.tolist())
     ts = np.interp(xs, pts[:, 0], thick)
     d = np.hypot(ax[:, None] - xs[None, :], (y[:, None] - ys[None, :]) * 1.0)
     k = np.argmin(d, axis=1)
-    dy = y - ys[k]
+    dmin = d[np.arange(len(k)), k]  # distance to the brow's centre line
     half = ts[k] / 2
-    along = np.clip((ax - pts[0, 0]) / (pts[-1, 0] - pts[0, 0]), -1, 2)
-    ends = smoothstep(-0.12, 0.05, along) * smoothstep(1.08, 0.96, along)
-    return smoothstep(half + 0.0012, half - 0.0012, np.abs(dy - 0.0002)) * ends
+    return smoothstep(half + 0.0016, half - 0.0022, dmin)
 
 
 def _hairline(rec, x, z, lam):
@@ -118,7 +116,8 @@ def build() -> BuiltFace:
     lip_w = smoothstep(1.06, 0.92, t_lip) * (np.abs(x) < rec["mouth"]["corner_x"] * 1.03) * (z > 0.03)
     lip_w *= smoothstep(-1.0, -0.98, -np.abs(x) / rec["mouth"]["corner_x"])
     colors = _mix(colors, col["lip"], lip_w)
-    brow_w = _brow_weight(rec, x, y) * front * (skin.eye_weight < 0.5)
+    hx, hy = skin.head_points[:, 0], skin.head_points[:, 1]  # unsheared by the lids: smooth colour edges
+    brow_w = _brow_weight(rec, hx, hy) * front * smoothstep(0.7, 0.3, skin.eye_weight)
     colors = _mix(colors, col["brow"], 0.92 * brow_w)
     n = rec["nose"]["nostril"]
     nostril = np.maximum(
@@ -127,7 +126,7 @@ def build() -> BuiltFace:
     ) * front
     colors = _mix(colors, col["nostril"], 0.85 * smoothstep(0.25, 0.7, nostril))
     y_hair = _hairline(rec, x, z, skin.lam)
-    hair_w = smoothstep(-0.004, 0.006, y - y_hair)
+    hair_w = smoothstep(-0.006, 0.010, hy - _hairline(rec, hx, skin.head_points[:, 2], skin.lam))
     colors = _mix(colors, col["hair"], hair_w)
     # lash line: the upper margin and a band just above it; a faint line on the lower margin
     for key in ("l", "r"):

@@ -123,7 +123,7 @@ def teeth_row(recipe, y_edge, z_front, upper: bool, colours):
     path_front = np.stack([x, np.zeros(n), z], axis=1)
     tangent = np.stack([np.ones(n), np.zeros(n), -2 * kappa * x], axis=1)
     tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
-    outward = np.cross(tangent, [0, 1, 0]) * -1.0  # points forward (+z) at the middle
+    outward = np.cross(tangent, [0, 1, 0])  # points forward (+z) at the middle
     outward /= np.linalg.norm(outward, axis=1, keepdims=True)
     sign = 1.0 if upper else -1.0
     centre_y = y_edge + sign * h / 2
@@ -141,6 +141,7 @@ def teeth_row(recipe, y_edge, z_front, upper: bool, colours):
     sec = np.stack([np.sign(cs) * np.abs(cs) ** 0.35 * depth / 2, np.sign(sn) * np.abs(sn) ** 0.3 * h / 2], axis=1)
     frames = np.stack([outward, np.tile([0.0, 1.0, 0.0], (n, 1))], axis=1)
     v, f = _tube(path, frames, sec)
+    f = f[:, ::-1].copy()  # (outward, up) x path runs backwards, so the swept winding is inward: flip it
     S = len(sec)
     # scallop the biting edge at tooth boundaries and inset the front face a little there
     body = v[: n * S].reshape(n, S, 3)

@@ -13,15 +13,27 @@ def smoothstep(e0: float, e1: float, x: np.ndarray) -> np.ndarray:
     return t * t * (3.0 - 2.0 * t)
 
 
+def smootherstep(e0: float, e1: float, x: np.ndarray) -> np.ndarray:
+    """Like smoothstep but quintic (C2), for shape blends whose curvature shows in the shading."""
+    t = np.clip((np.asarray(x, dtype=np.float64) - e0) / (e1 - e0), 0.0, 1.0)
+    return t * t * t * (t * (6.0 * t - 15.0) + 10.0)
+
+
 def raised_cosine(rho: np.ndarray) -> np.ndarray:
     """½(1 + cos πρ) for ρ < 1, else 0: peaks at exactly 1 at ρ = 0 and never exceeds it."""
     rho = np.abs(np.asarray(rho, dtype=np.float64))
     return np.where(rho < 1.0, 0.5 * (1.0 + np.cos(np.pi * np.minimum(rho, 1.0))), 0.0)
 
 
+def smooth_kernel(rho: np.ndarray) -> np.ndarray:
+    """(1 - ρ²)³ for ρ < 1, else 0: 1 at the centre and C2 at the rim (no visible crease in shading)."""
+    r2 = np.minimum(np.asarray(rho, dtype=np.float64) ** 2, 1.0)
+    return (1.0 - r2) ** 3
+
+
 def bump(x: np.ndarray, y: np.ndarray, cx: float, cy: float, rx: float, ry: float) -> np.ndarray:
-    """Raised-cosine footprint of an ellipse centred (cx, cy) with radii (rx, ry): 1 at the centre, 0 outside."""
-    return raised_cosine(np.hypot((x - cx) / rx, (y - cy) / ry))
+    """Smooth footprint of an ellipse centred (cx, cy) with radii (rx, ry): 1 at the centre, 0 outside."""
+    return smooth_kernel(np.hypot((x - cx) / rx, (y - cy) / ry))
 
 
 def interp_smooth(x: np.ndarray, table: list[list[float]]) -> np.ndarray:
@@ -43,9 +55,9 @@ def ellipsoid_field(p: np.ndarray, centre, axes) -> np.ndarray:
 
 
 def soft_min(a: np.ndarray, b: np.ndarray, k: float) -> np.ndarray:
-    """Smooth union of two fields (polynomial smooth minimum with blend width k)."""
-    h = np.clip(0.5 + 0.5 * (b - a) / k, 0.0, 1.0)
-    return b * (1 - h) + a * h - k * h * (1 - h)
+    """Smooth union of two fields: exponential smooth minimum (C-infinity, so no crease in shading)."""
+    m = np.minimum(a, b)
+    return m - k * np.log(np.exp(-(a - m) / k) + np.exp(-(b - m) / k))
 
 
 class EyeOpening:

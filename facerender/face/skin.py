@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .shapes import EyeOpening, bump, ellipsoid_field, interp_smooth, raised_cosine, smoothstep, soft_min
+from .shapes import EyeOpening, bump, ellipsoid_field, interp_smooth, raised_cosine, smooth_kernel, smootherstep, smoothstep, soft_min
 
 
 def directions(lam: np.ndarray, beta: np.ndarray) -> np.ndarray:
@@ -119,7 +119,7 @@ class HeadShape:
         n = self.r["nose"]
         h = interp_smooth(Y, n["profile"])
         w = interp_smooth(Y, n["width"])
-        return h * raised_cosine(X / w) ** 0.8
+        return h * smooth_kernel(0.72 * X / w)
 
     def offsets(self, X, Y):
         """Sum of all radial feature offsets at base-surface positions (X, Y)."""
@@ -137,7 +137,7 @@ class HeadShape:
         r0 = self.base_radius(d)
         p0 = self.centre + d * r0[..., None]
         g = self.r["front_gate"]
-        gate = smoothstep(g["z0"], g["z1"], p0[..., 2])
+        gate = smootherstep(g["z0"], g["z1"], p0[..., 2])
         r = r0 + gate * self.offsets(p0[..., 0], p0[..., 1])
         return self.centre + d * r[..., None]
 
@@ -188,6 +188,7 @@ class Skin:
     eye_openings: dict
     eye_centres: dict
     knots: dict
+    head_points: np.ndarray  # positions before the lid correction (smooth on the grid), for colouring
     bag: np.ndarray  # vertex ids of the mouth bag
     bag_k: np.ndarray  # loop position 0..1 of each bag vertex (0 upper lip, 1 lower lip)
     pole_top: int
@@ -286,6 +287,7 @@ def build_skin(recipe: dict) -> Skin:
 
     # --- positions: head surface, blended into the lid surface around each eye opening
     verts = head.points(lam_v, beta_v)
+    head_points = verts.copy()  # before the lid correction: colours are laid out on these (no shear)
     eye_w = np.zeros(len(verts))
     eye_side = np.zeros(len(verts), dtype=np.int64)
     r_loc = np.linalg.norm(verts - C, axis=1)
@@ -293,13 +295,15 @@ def build_skin(recipe: dict) -> Skin:
         op, E = openings[key], eye_centres[key]
         c_in, c_ap, c_out = knots[f"eye_{key}"]
         la, lb = sorted((lons[c_in], lons[c_out]))
-        lat_excess = np.maximum(0.0, np.maximum(la - lam_v, lam_v - lb))
+        ex_lat = np.maximum(la - lam_v, lam_v - lb)
+        eps = 0.02
+        lat_excess = 0.5 * (ex_lat + np.sqrt(ex_lat * ex_lat + eps * eps)) - 0.5 * eps  # smooth max(0, .)
         d_vert = (beta_v - lats[row_e]) * r_loc
         d_lat = lat_excess * r_loc * np.cos(beta_v) * 1.6
         dist = np.hypot(d_vert, d_lat)
         near = dist < er["lid_zone"] + er["blend_zone"]
         near &= np.abs(lam_v - lons[c_ap]) < 0.5
-        w = np.where(dist < er["lid_zone"], 1.0, raised_cosine((dist - er["lid_zone"]) / er["blend_zone"]))
+        w = smootherstep(er["lid_zone"] + er["blend_zone"], er["lid_zone"], dist)  # C2: no crease at its edges
         w = np.where(near, w, 0.0)
         idx = np.nonzero(near)[0]
         # lateral offset: piecewise linear in longitude through inner corner, pupil column, outer corner
@@ -314,14 +318,23 @@ def build_skin(recipe: dict) -> Skin:
         ex = np.where(li < kl[0], kx[0] + (li - kl[0]) * slope_lo, ex)
         ex = np.where(li > kl[2], kx[2] + (li - kl[2]) * slope_hi, ex)
         upper = (beta_v[idx] > lats[row_e]) | ((beta_v[idx] == lats[row_e]) & (side[idx] >= 0))
-        psi_t = np.arcsin(op.q_top(ex))
-        psi_b = np.arcsin(op.q_bottom(ex))
+        # Beyond the corners the lid correction is carried sideways from the corner column (no collapse
+        # onto the tip of the lid ellipsoid); beyond the lid zone it continues along the tangent.
+        ex_c = np.clip(ex, min(op.ex_in, op.ex_out), max(op.ex_in, op.ex_out))
+        lam_c = np.clip(li, min(lons[c_in], lons[c_out]), max(lons[c_in], lons[c_out]))
+        psi_t = np.arcsin(op.q_top(ex_c))
+        psi_b = np.arcsin(op.q_bottom(ex_c))
         s = (beta_v[idx] - lats[row_e]) * r_loc[idx]
-        psi = np.where(upper, psi_t + s / rho, psi_b + s / rho)
-        psi = np.clip(psi, -np.arcsin(er["lower_reach"]) - 0.3, np.arcsin(er["upper_reach"]) + 0.2)
-        pe = op.point(E, ex, np.sin(psi))
+        reach = er["lid_zone"] / rho
+        a = np.clip(s / rho, -reach, reach)
+        psi = np.where(upper, psi_t + a, psi_b + a)
+        extra = (s - a * rho)  # metres past the lid zone, along the tangent
+        pe = op.point(E, ex_c, np.sin(psi))
+        tangent = np.stack([np.zeros_like(psi), np.cos(psi), -np.sin(psi)], axis=-1)
+        pe = pe + tangent * extra[:, None] * er["tangent_share"]
+        ph_c = head.points(lam_c, beta_v[idx])
         wi = w[idx][:, None]
-        verts[idx] = wi * pe + (1 - wi) * verts[idx]
+        verts[idx] = verts[idx] + wi * (pe - ph_c)
         eye_w[idx] = np.maximum(eye_w[idx], w[idx])
         eye_side[idx[w[idx] > 0]] = sgn
 
@@ -398,6 +411,7 @@ def build_skin(recipe: dict) -> Skin:
     return Skin(
         vertices=verts, faces=faces, lam=lam_v, beta=beta_v, side=side, grid=grid, lons=lons, lats=lats,
         mouth=mouth, eyes=eyes, eye_weight=eye_w, eye_side=eye_side, eye_openings=openings,
-        eye_centres=eye_centres, knots=knots, bag=bag_ids.ravel(), bag_k=bag_k,
+        eye_centres=eye_centres, knots=knots, head_points=np.vstack([head_points, bag_pts.reshape(-1, 3)]),
+        bag=bag_ids.ravel(), bag_k=bag_k,
         pole_top=pole_top, pole_bottom=pole_bottom,
     )
