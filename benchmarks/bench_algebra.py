@@ -2,8 +2,9 @@
 
     python benchmarks/bench_algebra.py [--states 100000] [--loop-states 10000] [--repeat 5]
 
-Prints states per second for sum, amplify and overlap (with the default domain check and with
-on_range="allow"), the per-state loop's rate and the ratio. The loop runs on the first
+Prints states per second for sum, amplify and overlap with two threads and with one (the default
+domain check on), with one thread and on_range="allow", a plain numpy round trip, the per-state
+loop, and the ratios of the best batched rate to the loop and to plain numpy. The loop runs on the first
 ``--loop-states`` states (a rate does not depend on the count) and its results are checked to equal
 the batched ones, so the baseline computes the same thing. Targets (issue 6): >= 3 M states/s for
 sum and amplify on a 2-core machine, and >= 30x the loop.
@@ -11,6 +12,7 @@ sum and amplify on a 2-core machine, and >= 30x the loop.
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import time
 
@@ -83,29 +85,47 @@ def main() -> None:
     s_rows, t_rows = s[:m].tolist(), t[:m].tolist()
     pa_l, pb_l = pa.tolist(), pb.tolist()
 
+    ws, wt = sum_weights(0.3)
     cases = [
         ("sum  S +_0.3 T", lambda: add_batch(s, t, 0.3, out=out),
          lambda: add_batch(s, t, 0.3, on_range="allow", out=out),
+         lambda: np.rint(ws * s + wt * t).astype(np.int64),
          lambda: loop_add(s_rows, t_rows, 0.3), lambda: add_batch(s[:m], t[:m], 0.3)),
         ("amplify 0.7 * S", lambda: amplify_batch(s, 0.7, out=out),
          lambda: amplify_batch(s, 0.7, on_range="allow", out=out),
+         lambda: np.rint(0.7 * s).astype(np.int64),
          lambda: loop_amplify(s_rows, 0.7), lambda: amplify_batch(s[:m], 0.7)),
-        ("overlap S Ω T", lambda: overlap_batch(s, t, None, None, pa, pb, out=out), None,
+        ("overlap S Ω T", lambda: overlap_batch(s, t, None, None, pa, pb, out=out), None, None,
          lambda: loop_overlap(s_rows, t_rows, pa_l, pb_l), lambda: overlap_batch(s[:m], t[:m], None, None, pa, pb)),
     ]
-    print(f"facerender algebra benchmark: {n} states x {N} FAPs, loop baseline on {m} states, "
-          f"best of {args.repeat}; numpy {np.__version__}, Python {platform.python_version()}")
-    print(f"{'operator':<18}{'batched M states/s':>20}{'  (no domain check)':>20}{'loop k states/s':>17}{'ratio':>9}")
-    for name, batched, unchecked, loop, subset in cases:
-        got = np.asarray(loop(), dtype=np.int64)
-        if not np.array_equal(got, subset()):
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"facerender algebra benchmark: {n} states x {N} FAPs, loop baseline on {m} states, best of "
+          f"{args.repeat}; numpy {np.__version__}, Python {platform.python_version()}, {os.cpu_count()} CPUs, "
+          f"load average {load:.2f}")
+    print("M states/s; 'plain numpy' is np.rint(v*s + (1-v)*t).astype(int) without checks")
+    head = ["operator", "threads=2", "threads=1", "1, no check", "plain numpy", "loop", "vs loop", "vs plain"]
+    print(f"{head[0]:<17}" + "".join(f"{h:>12}" for h in head[1:]))
+    saved = os.environ.get("FACERENDER_THREADS")
+    for name, batched, unchecked, plain, loop, subset in cases:
+        got = loop()
+        if not np.array_equal(np.asarray(got, dtype=np.int64), np.asarray(subset(), dtype=np.int64)):
             raise SystemExit(f"{name}: the loop and the batched operator disagree; the benchmark is void")
-        tb = best_time(batched, args.repeat)
+        os.environ["FACERENDER_THREADS"] = "2"
+        t2 = best_time(batched, args.repeat)
+        os.environ["FACERENDER_THREADS"] = "1"
+        t1 = best_time(batched, args.repeat)
         tu = best_time(unchecked, args.repeat) if unchecked else None
+        tp = best_time(plain, args.repeat) if plain else None
         tl = best_time(loop, max(1, args.repeat // 2))
-        rate_b, rate_l = n / tb, m / tl
-        rate_u = f"{n / tu / 1e6:>20.2f}" if tu else f"{'-':>20}"
-        print(f"{name:<18}{rate_b / 1e6:>20.2f}{rate_u}{rate_l / 1e3:>17.1f}{rate_b / rate_l:>8.0f}x")
+        cols = [n / t2 / 1e6, n / t1 / 1e6, n / tu / 1e6 if tu else None, n / tp / 1e6 if tp else None, m / tl / 1e6]
+        text = "".join(f"{c:>12.2f}" if c is not None else f"{'-':>12}" for c in cols)
+        best = max(n / t2, n / t1)
+        vs_plain = f"{best / (n / tp):>11.1f}x" if tp else f"{'-':>12}"
+        print(f"{name:<17}{text}{best / (m / tl):>11.0f}x{vs_plain}")
+    if saved is None:
+        os.environ.pop("FACERENDER_THREADS", None)
+    else:
+        os.environ["FACERENDER_THREADS"] = saved
 
 
 if __name__ == "__main__":

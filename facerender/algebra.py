@@ -70,7 +70,7 @@ def _weights_array(v, n_rows: int, what: str) -> np.ndarray:
     bad = ~np.isfinite(arr) | (arr < 0) | (arr > 1)
     if bad.any():
         i = int(np.argmax(bad))
-        raise AlgebraError(f"{what}, state {i}: weight {arr[i]!r} must be finite and lie in [0, 1]")
+        raise AlgebraError(f"{what}, state {i}: weight {arr[i].item()!r} must be finite and lie in [0, 1]")
     return arr
 
 
@@ -520,7 +520,7 @@ class FacialState:
         if high_level == "error":
             for k in (0, 1):
                 if arr[k] != 0:
-                    raise AlgebraError(f"68-FAP frame: FAP {k + 1} ({faps.get(k + 1).name}) is {arr[k]!r}; a facial "
+                    raise AlgebraError(f"68-FAP frame: FAP {k + 1} ({faps.get(k + 1).name}) is {arr[k].item()!r}; a facial "
                                        f"state holds only FAPs 3..68 (pass high_level='ignore' to drop it)")
         return cls(arr[2:], domain=domain, on_range=on_range)
 
@@ -589,13 +589,17 @@ class FacialState:
 
 
 def _int_value(value, what: str) -> int:
+    """One FAP value from a mapping: an integer (or an integral float) that fits an int64."""
     if isinstance(value, (bool, np.bool_)):
         raise AlgebraError(f"{what}: value must be an integer, got {value!r}")
-    if isinstance(value, numbers.Integral):
-        return int(value)
-    if isinstance(value, numbers.Real) and math.isfinite(value) and float(value).is_integer():
-        return int(value)
-    raise AlgebraError(f"{what}: value must be an integer, got {type(value).__name__} {value!r}")
+    if isinstance(value, numbers.Real) and not isinstance(value, numbers.Integral):
+        if not (math.isfinite(value) and float(value).is_integer()):
+            raise AlgebraError(f"{what}: value must be an integer, got {type(value).__name__} {value!r}")
+    elif not isinstance(value, numbers.Integral):
+        raise AlgebraError(f"{what}: value must be an integer, got {type(value).__name__} {value!r}")
+    if abs(int(value)) >= 2**62:
+        raise AlgebraError(f"{what}: value {int(value)} is too large for a FAP")
+    return int(value)
 
 
 def _state(x, what: str) -> FacialState:
@@ -696,6 +700,8 @@ class Layer:
 
     def __hash__(self) -> int:
         return hash(self._key())
+
+    __array_ufunc__ = None  # numpy defers to the operators below
 
     def __mul__(self, w) -> "Layer":
         if isinstance(w, (FacialState, Layer)):

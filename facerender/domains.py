@@ -202,6 +202,8 @@ def as_int_array(values, what: str = "value") -> np.ndarray:
         raise AlgebraError(f"{what}: expected {faps.N_FAPS} FAP values (FAPs {faps.FIRST_FAP}..{faps.LAST_FAP}) "
                            f"or an (N, {faps.N_FAPS}) batch, got shape {arr.shape}")
     if arr.dtype.kind in "iu":
+        if arr.dtype == np.uint64 and arr.size and arr.max() >= 2**63:
+            raise AlgebraError(f"{what}: a value ({arr.max()}) does not fit a 64-bit signed integer")
         return arr if arr.dtype == np.int64 else arr.astype(np.int64)
     if arr.dtype.kind != "f":
         raise AlgebraError(f"{what}: FAP values must be integers, got {arr.dtype} values")
