@@ -56,12 +56,13 @@ class GoldenMissingError(GoldenError, LookupError):
 class Thresholds:
     """Tier-2 pass criteria: SSIM-map minimum, and how many pixels may differ by more than ``pixel_tol``.
 
-    Defaults were chosen from measurements on the 256 px goldens (see docs/figures.md, "Thresholds"):
-    a different llvmpipe CPU feature set leaves the images pixel-identical or nearly so, while the
-    smallest FAP step we claim to catch drops the SSIM-map minimum well below ``ssim_min``.
+    Defaults measured on our 256 px renders (docs/figures.md, "Thresholds"): another llvmpipe CPU
+    feature set (sse4.1 instead of AVX2, or no SSE) changes pixels by at most 1/255 and keeps the map
+    minimum >= 0.998 with no pixel off by more than 2/255; the smallest FAP steps we claim to catch
+    (20 units; see tests/test_golden_controls.py) push the minimum below 0.982 or move more than 8 pixels.
     """
 
-    ssim_min: float = 0.98
+    ssim_min: float = 0.99
     max_bad_pixels: int = 8
     pixel_tol: int = 2  # a pixel is "bad" when some channel is off by more than this (out of 255)
 

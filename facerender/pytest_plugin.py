@@ -55,6 +55,7 @@ class GoldenSession:
     extra_args: list[str]
     records: list[Record] = field(default_factory=list)
     used: set[str] = field(default_factory=set)
+    partial: bool = False  # a selection of the tests ran (-k, -m, node ids, deselection, stopped early)
 
     def update_command(self, nodeid: str) -> str:
         """The exact shell command that (re)writes the goldens of one test."""
@@ -122,6 +123,27 @@ def pytest_configure(config: pytest.Config) -> None:
         update=bool(config.getoption("--golden-update")), tier=tier, thresholds=thresholds,
         rootdir=config.rootpath, extra_args=_extra_args(config),
     )
+
+
+def pytest_collection_modifyitems(session: pytest.Session, config: pytest.Config, items: list) -> None:
+    s: GoldenSession | None = config.stash.get(_KEY, None)
+    if s is None:
+        return
+    opt = config.option
+    narrowed = config.args_source == pytest.Config.ArgsSource.ARGS and any(
+        "::" in a or Path(a).resolve() not in {config.rootpath.resolve(), *[(config.rootpath / t).resolve()
+                                               for t in config.getini("testpaths")]}
+        for a in config.args)
+    if getattr(opt, "keyword", "") or getattr(opt, "markexpr", "") or narrowed or getattr(opt, "lf", False):
+        s.partial = True
+
+
+def pytest_deselected(items: list) -> None:
+    if items:
+        cfg = items[0].config
+        s: GoldenSession | None = cfg.stash.get(_KEY, None)
+        if s is not None:
+            s.partial = True
 
 
 # ------------------------------------------------------------------------------------------- fixture
@@ -260,7 +282,10 @@ def pytest_terminal_summary(terminalreporter: Any, exitstatus: int, config: pyte
     if bad:
         tr.write_line(f"failure artefacts and summary: {s.failures_dir / 'index.html'}")
     unused = _unused(s)
-    if unused:
+    if unused and s.partial:
+        tr.write_line(f"{len(unused)} golden(s) in {s.store.root} not used by this partial run "
+                      f"(run the whole suite to list the goldens no test uses)")
+    elif unused:
         shown = ", ".join(unused[:20]) + (f", ... ({len(unused) - 20} more)" if len(unused) > 20 else "")
         tr.write_line(f"{len(unused)} golden(s) in {s.store.root} not used by any test of this run: {shown}")
 
@@ -269,6 +294,8 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     s: GoldenSession | None = session.config.stash.get(_KEY, None)
     if s is None or not s.records:
         return
+    if session.shouldstop or session.shouldfail or exitstatus == pytest.ExitCode.INTERRUPTED:
+        s.partial = True  # stopped early (-x, --maxfail, Ctrl-C): the terminal summary runs after this
     bad = [r for r in s.records if r.status in ("failed", "missing", "error")]
     index = s.failures_dir / "index.html"
     if not bad:
@@ -276,7 +303,8 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
             index.unlink()  # last run's page no longer describes anything
         return
     s.failures_dir.mkdir(parents=True, exist_ok=True)
-    index.write_text(summary_html(s.records, _unused(s), s.failures_dir), encoding="utf-8")
+    unused = [] if s.partial else _unused(s)
+    index.write_text(summary_html(s.records, unused, s.failures_dir), encoding="utf-8")
 
 
 def summary_html(records: list[Record], unused: list[str], base: Path) -> str:

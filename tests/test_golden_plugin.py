@@ -8,7 +8,7 @@ pytest_plugins = ["pytester"]
 
 # Load the plugin explicitly unless an installed entry point already does (registering twice is an error).
 _REGISTERED = any(ep.value.startswith("facerender.pytest_plugin") for ep in entry_points(group="pytest11"))
-PLUGIN_ARGS = [] if _REGISTERED else ["-p", "facerender.pytest_plugin"]
+PLUGIN_ARGS = ([] if _REGISTERED else ["-p", "facerender.pytest_plugin"]) + ["-p", "no:benchmark", "-p", "no:hypothesispytest"]
 
 TEST_FILE = '''
 import numpy as np
@@ -78,9 +78,17 @@ def test_update_then_pass_then_fail_with_artefacts(pytester):
 
 def test_unused_goldens_are_reported(pytester):
     run(pytester, 0, "--golden-update").assert_outcomes(passed=2)
-    res = run(pytester, 0, "-k", "not other")
+    from facerender.golden import GoldenStore
+    from test_golden import face
+
+    GoldenStore(pytester.path / "golden_images").save("stale/old", face(96))  # no test uses this one
+    res = run(pytester, 0)
+    res.assert_outcomes(passed=2)
+    res.stdout.fnmatch_lines(["*1 golden(s) in * not used by any test of this run: stale/old*"])
+    res = run(pytester, 0, "-k", "not other")  # a partial run cannot tell which goldens are unused
     res.assert_outcomes(passed=1)
-    res.stdout.fnmatch_lines(["*1 golden(s) in * not used by any test of this run: other*"])
+    res.stdout.fnmatch_lines(["*2 golden(s) in * not used by this partial run (run the whole suite*"])
+    assert "stale/old" not in res.stdout.str()
 
 
 def test_thresholds_and_tier_from_ini(pytester):
