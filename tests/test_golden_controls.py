@@ -88,32 +88,44 @@ def test_an_identical_render_passes_both_tiers(bases):
 CAPS_SCRIPT = r"""
 import json, sys
 from facerender import golden as G
-store = G.GoldenStore(sys.argv[1])
-out = {"signature": G.current_signature(), "images": {}}
-for name in sys.argv[3:]:
-    G.write_png(f"{sys.argv[2]}/{name.replace('/', '__')}.png", G.render_from_inputs(store.load(name).inputs))
-print(json.dumps(out["signature"]))
+cases = json.loads(sys.argv[2])
+for i, inputs in enumerate(cases):
+    G.write_png(f"{sys.argv[1]}/{i}.png", G.render_from_inputs(inputs))
+print(json.dumps(G.current_signature()))
 """
 
 
+def caps_cases() -> list[dict]:
+    """What the goldens hold: every basic expression (front), two in three-quarter, an open jaw, a figure."""
+    from test_goldens_face import BASIC
+
+    cases = [G.render_inputs(e, view="front", size=SIZE) for e in BASIC]
+    cases += [G.render_inputs(e, view="three-quarter-left", size=SIZE) for e in ("anger", "surprise")]
+    cases.append(G.render_inputs({"open_jaw": OPEN_JAW}, size=SIZE))
+    cases.append({"kind": "figure", "figure": "fig5", "panel_size": SIZE})
+    return cases
+
+
 def test_other_cpu_feature_set_still_passes_tier2(tmp_path):
-    store = G.GoldenStore(ROOT / G.DEFAULT_ROOT)
-    names = [n for n in store.names() if n.startswith("face/")] + ["faps/open_jaw_1080", "figures/fig5"]
-    missing = [n for n in names if not store.exists(n)]
-    assert not missing, f"goldens missing (run the golden tests with --golden-update): {missing}"
+    """sse4.1 instead of the host's AVX2: another llvmpipe code path, same scene; tier 2 must pass.
+
+    Compared with renders of this process (default CPU caps) rather than the stored goldens, so the
+    test measures the CPU feature set alone even while the face is being changed.
+    """
+    cases = caps_cases()
     env = dict(os.environ, GALLIUM_OVERRIDE_CPU_CAPS="sse4.1")
-    proc = subprocess.run([sys.executable, "-c", CAPS_SCRIPT, str(store.root), str(tmp_path), *names], env=env,
+    proc = subprocess.run([sys.executable, "-c", CAPS_SCRIPT, str(tmp_path), json.dumps(cases)], env=env,
                           capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-3000:]
     other_sig = json.loads(proc.stdout.strip().splitlines()[-1])
-    worst = []
-    for name in names:
-        gold = store.load(name)
-        actual = G.read_png(tmp_path / f"{name.replace('/', '__')}.png")
-        result = G.compare(actual, gold.image, actual_signature=other_sig, expected_signature=gold.signature)
-        if other_sig != gold.signature:
-            assert result.tier == 2  # the signature records the CPU feature set (llvmpipe's vector width)
-        assert result.passed, f"{name} under sse4.1: {result.summary()}"
-        if not result.exact:
-            worst.append((result.ssim_min, result.max_abs_diff, name))
-    print("sse4.1 vs default, non-identical goldens (ssim_min, max diff):", sorted(worst)[:5])
+    here_sig = G.current_signature()
+    diffs = []
+    for i, inputs in enumerate(cases):
+        result = G.compare(G.read_png(tmp_path / f"{i}.png"), G.render_from_inputs(inputs),
+                           actual_signature=other_sig, expected_signature=here_sig)
+        if other_sig != here_sig:
+            assert result.tier == 2  # the signature records llvmpipe's vector width, so tier 2 applies
+        assert result.passed, f"{inputs} under sse4.1: {result.summary()}"
+        diffs.append((result.ssim_min if result.ssim_min is not None else 1.0, result.max_abs_diff or 0))
+    print(f"sse4.1 vs default: {sum(d[1] > 0 for d in diffs)}/{len(diffs)} differ; worst ssim_min "
+          f"{min(d[0] for d in diffs):.5f}, max diff {max(d[1] for d in diffs)}/255")
