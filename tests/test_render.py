@@ -293,3 +293,13 @@ def test_render_signature_of_the_process_renderer():
     sig = R.renderer_signature()
     assert sig["backend"] == R.get_renderer().backend
     assert sig["gl_renderer"] and sig["gl_version"] and sig["facerender"] != "not installed"
+
+
+def test_the_process_renderer_cannot_switch_backend():
+    from facerender.backends import BackendError
+
+    current = R.get_renderer().backend
+    other = "osmesa" if current == "egl" else "egl"
+    with pytest.raises(BackendError, match="cannot switch"):
+        R.render(np.zeros(faps.N_FAPS, np.int64), size=32, backend=other)
+    assert R.render(np.zeros(faps.N_FAPS, np.int64), size=32, backend=current).shape == (32, 32, 3)
