@@ -54,3 +54,21 @@ def test_figures_refuse_to_overwrite(tmp_path, capsys):
     assert main(["figures", "paper", "-o", str(tmp_path), "--only", "fig3"]) == 1
     assert "already exist; pass --force" in capsys.readouterr().err
     assert (tmp_path / "fig3.png").read_bytes() == b"mine"
+
+
+def test_update_rerenders_from_the_sidecar_then_check_passes(tmp_path, capsys):
+    """A golden whose pixels no longer match its inputs fails check; update rewrites it; check passes."""
+    store = G.GoldenStore(tmp_path / "g")
+    inputs = G.render_inputs("smile", view="front", size=64)
+    store.save("smile", face(64), inputs=inputs, renderer_signature=G.current_signature())
+    fails = tmp_path / "fails"
+    assert main(["golden", "check", str(store.root), "--failures", str(fails)]) == 1
+    assert "FAIL  smile: FAIL tier 1" in capsys.readouterr().out
+    assert main(["golden", "update", str(store.root), "--only", "smile"]) == 0
+    assert "updated   smile" in capsys.readouterr().out
+    meta = store.read_meta("smile")
+    assert meta["inputs"] == inputs and meta["model_hash"].startswith("sha256:")
+    assert main(["golden", "check", str(store.root), "--failures", str(fails)]) == 0
+    assert "ok    smile: tier 1, identical pixels" in capsys.readouterr().out
+    assert main(["golden", "update", str(store.root)]) == 0
+    assert "unchanged smile" in capsys.readouterr().out
