@@ -560,16 +560,18 @@ def current_signature() -> dict[str, Any]:
     return dict(renderer_signature())
 
 
-def current_model_hash() -> str | None:
-    """SHA-256 over the default face model's vertices, faces and colours (None if it cannot be built)."""
+def current_model_hash() -> str:
+    """SHA-256 over the default face model's data: vertices, faces, colours, regions and FAPU.
+
+    It identifies the neutral face; a change in the deformation code alone does not change it.
+    """
     from .face.model import FaceModel
 
     model = FaceModel.default()
     h = hashlib.sha256()
-    for attr in ("vertices", "faces", "colors", "colours", "vertex_colors"):
-        arr = getattr(model, attr, None)
-        if arr is not None:
-            a = np.ascontiguousarray(arr)
-            h.update(f"{attr}:{a.dtype}:{a.shape}:".encode())
-            h.update(a.tobytes())
+    for attr in ("vertices", "faces", "vertex_colors", "region"):
+        a = np.ascontiguousarray(getattr(model, attr))
+        h.update(f"{attr}:{a.dtype}:{a.shape}:".encode())
+        h.update(a.tobytes())
+    h.update(json.dumps(getattr(model, "fapu", {}), sort_keys=True, default=_json_default).encode())
     return "sha256:" + h.hexdigest()

@@ -205,6 +205,7 @@ class GoldenFixture:
                                   "golden_signature": gold.signature, "actual_signature": signature,
                                   "update_command": s.update_command(self._nodeid)})
         msg = (f"golden {name!r} does not match: {result.summary()}\n"
+               f"{_what_changed(gold, signature, model_hash)}"
                f"Artefacts (expected, actual, diff, SSIM map, metrics): {folder}/\n"
                f"If the change is intended, update the golden with:\n    {s.update_command(self._nodeid)}")
         s.records.append(Record(name, self._nodeid, "failed", msg, str(folder), result))
@@ -248,6 +249,18 @@ class GoldenFixture:
                           thresholds=thresholds, tier=tier)
 
     __call__ = check
+
+
+def _what_changed(gold: G.Golden, signature: Mapping[str, Any] | None, model_hash: str | None) -> str:
+    """A line naming what differs from when the golden was written (face model, renderer), if known."""
+    notes = []
+    if model_hash is not None and gold.meta.get("model_hash") not in (None, model_hash):
+        notes.append("the face model changed since the golden was written (model hash differs)")
+    if signature is not None and gold.signature is not None and dict(signature) != gold.signature:
+        keys = sorted(k for k in set(signature) | set(gold.signature) if signature.get(k) != gold.signature.get(k))
+        notes.append("the renderer signature differs in " + ", ".join(
+            f"{k} ({gold.signature.get(k)!s} -> {signature.get(k)!s})" for k in keys))
+    return "".join(f"Note: {n}\n" for n in notes)
 
 
 @pytest.fixture

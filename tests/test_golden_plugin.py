@@ -110,3 +110,17 @@ def test_bad(golden):
     res = pytester.runpytest_subprocess(*PLUGIN_ARGS)
     res.assert_outcomes(failed=1)
     res.stdout.fnmatch_lines(["*image for golden 'bad' must have dtype uint8*"])
+
+
+def test_failure_note_names_what_changed():
+    import numpy as np
+
+    from facerender.golden import Golden
+    from facerender.pytest_plugin import _what_changed
+
+    gold = Golden("x", np.zeros((16, 16, 3), np.uint8),
+                  {"model_hash": "sha256:old", "renderer_signature": {"gl_renderer": "llvmpipe (256 bits)"}})
+    note = _what_changed(gold, {"gl_renderer": "llvmpipe (128 bits)"}, "sha256:new")
+    assert "face model changed" in note
+    assert "gl_renderer (llvmpipe (256 bits) -> llvmpipe (128 bits))" in note
+    assert _what_changed(gold, gold.signature, "sha256:old") == ""
