@@ -23,9 +23,8 @@ from facerender.algebra import (FacialState, Layer, add_batch, amplify_batch, bl
 from facerender.errors import AlgebraError
 
 N = faps.N_FAPS
-settings.register_profile("laws", max_examples=150, deadline=None,
-                          suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-settings.load_profile("laws")
+# Applied to each property test (not as a global profile, which would change other modules' tests).
+law = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 ZERO = np.zeros(N, dtype=np.int64)
 
 
@@ -269,31 +268,37 @@ def law_blend_two_is_add(ops, s, t, v):
 # ------------------------------------------------------------------ property tests: the sum
 
 @pytest.mark.parametrize("dom", domains.names())
+@law
 @given(data=st.data(), v=unit)
 def test_sum_closed_on_each_domain(dom, data, v):
     assert law_sum_closed(REAL, dom, data.draw(states(dom)), data.draw(states(dom)), v)
 
 
+@law
 @given(s=states(), t=states(), v=unit)
 def test_sum_commutative_with_complementary_weight_exactly(s, t, v):
     assert law_sum_commutative(REAL, s, t, v)
 
 
+@law
 @given(s=states(), v=unit)
 def test_sum_idempotent_exactly(s, v):
     assert law_sum_idempotent(REAL, s, v)
 
 
+@law
 @given(s=states(), t=states(), v=unit)
 def test_sum_between_operands_exactly(s, t, v):
     assert law_sum_between(REAL, s, t, v)
 
 
+@law
 @given(s=states(), t=states())
 def test_sum_identities_exactly(s, t):
     assert law_sum_identities(REAL, s, t)
 
 
+@law
 @given(s=states(), t=states(), u=states(), a=unit, b=unit)
 def test_sum_associative_after_reweighting_up_to_one(s, t, u, a, b):
     assert law_sum_associative_reweighted(REAL, s, t, u, a, b)
@@ -321,11 +326,13 @@ def test_sum_not_commutative_with_the_same_weight():
     assert not law_sum_commutative_uncorrected(REAL, s, t, 0.25)  # 1 vs 3
 
 
+@law
 @given(s=states(), v=st.floats(0.5, 1))
 def test_sum_with_neutral_is_amplify_for_v_at_least_half(s, v):
     assert law_sum_with_neutral_is_amplify(REAL, s, v)
 
 
+@law
 @given(s=states(), v=unit)
 def test_sum_with_neutral_is_amplify_up_to_one(s, v):
     assert maxdiff(REAL.add(s, ZERO, v), REAL.amplify(s, v)) <= 1
@@ -341,6 +348,7 @@ def test_sum_with_neutral_differs_from_amplify_at_a_tie_below_half():
 # ------------------------------------------------------------------ property tests: the amplifier
 
 @pytest.mark.parametrize("dom", domains.names())
+@law
 @given(data=st.data(), w=st.one_of(st.sampled_from([0.0, 0.5, 1.0]), st.floats(0, 1)))
 def test_amplify_closed_for_weights_in_unit_interval(dom, data, w):
     assert law_amp_closed(REAL, dom, data.draw(states(dom)), w)
@@ -356,22 +364,26 @@ def test_amplify_not_closed_for_negative_or_large_weights(dom):
     assert not law_amp_closed(REAL, dom, top, 2.0)
 
 
+@law
 @given(s=states())
 def test_amplify_identities_exactly(s):
     assert law_amp_identities(REAL, s)
 
 
+@law
 @given(s=states(), w=reals)
 def test_amplify_is_odd_exactly(s, w):
     assert law_amp_odd(REAL, s, w)
 
 
+@law
 @given(s=states())
 def test_negation_involution_and_inverse_exactly(s):
     assert law_negation_involution(REAL, s)
     assert law_negation_inverse(REAL, s)
 
 
+@law
 @given(s=states(), w1=reals, w2=reals)
 def test_amplify_composes_up_to_rounding(s, w1, w2):
     assert law_amp_compose(REAL, s, w1, w2)
@@ -384,6 +396,7 @@ def test_amplify_composition_is_not_exact():
     assert not law_amp_compose(REAL, s, 2.0, 0.5, tol=0)  # 2 * round(0.5) = 0, round(1.0) = 1
 
 
+@law
 @given(s=states(), t=states(), v=unit, w=reals)
 def test_amplify_distributes_over_sum_up_to_rounding(s, t, v, w):
     assert law_amp_over_sum(REAL, s, t, v, w)
@@ -395,6 +408,7 @@ def test_amplify_over_sum_is_not_exact():
     assert not law_amp_over_sum(REAL, s, t, 0.5, 2.0, tol=0)  # 2 * round(0.5) = 0 vs round(0.5 * 2) = 1
 
 
+@law
 @given(data=st.data(), w=st.one_of(st.sampled_from([0.0, -1.0, 0.5000001, -0.75, 2.0]),
                                    st.floats(0.5, 4, exclude_min=True), st.floats(-4, -0.5, exclude_max=True)))
 def test_amplify_distributes_over_overlap_exactly_for_weights_beyond_half(data, w):
@@ -413,6 +427,7 @@ def test_amplify_does_not_distribute_over_overlap_for_small_weights():
 # ------------------------------------------------------------------ property tests: the overlapper
 
 @pytest.mark.parametrize("dom", domains.names())
+@law
 @given(data=st.data())
 def test_overlap_closed_on_each_domain(dom, data):
     a = Layer(FacialState(data.draw(states(dom)), domain=dom), data.draw(mask), 0)
@@ -420,17 +435,20 @@ def test_overlap_closed_on_each_domain(dom, data):
     assert law_overlap_closed(REAL, dom, a, b)
 
 
+@law
 @given(a=layers(), b=layers())
 def test_overlap_commutative_exactly(a, b):
     assert law_overlap_commutative(REAL, a, b)
 
 
+@law
 @given(ls=st.one_of(distinct_priority_layers(2), per_fap_distinct_layers(2)))
 def test_overlap_commutative_without_conflicts(ls):
     assert law_overlap_commutative(REAL, *ls)
     assert REAL.overlap(*ls) == REAL.overlap(*ls[::-1])
 
 
+@law
 @given(a=layers(), b=layers(), c=layers())
 def test_overlap_associative_whenever_defined(a, b, c):
     assert law_overlap_associative(REAL, a, b, c)
@@ -443,6 +461,7 @@ def test_overlap_associative_whenever_defined(a, b, c):
         assert e1 is not None and e2 is not None
 
 
+@law
 @given(ls=st.one_of(distinct_priority_layers(3), per_fap_distinct_layers(3)))
 def test_overlap_associative_exactly_with_distinct_priorities(ls):
     a, b, c = ls
@@ -459,11 +478,13 @@ def test_overlap_definedness_is_not_associative():
     assert overlap(a, overlap(b, c)).state["raise_l_cornerlip"] == 3
 
 
+@law
 @given(a=layers(), p=priority)
 def test_overlap_identity_is_the_neutral_state(a, p):
     assert law_overlap_identity(REAL, a, p)
 
 
+@law
 @given(s=states(), t=states(), m=st.sampled_from(masks.names()).map(masks.get), p=priority)
 def test_overlap_splices_complementary_masks(s, t, m, p):
     assert law_overlap_splice(REAL, s, t, m, p)
@@ -476,6 +497,7 @@ def test_overlap_of_a_layer_with_itself_is_an_error_unless_priorities_differ():
     assert overlap(Layer(s, None, 1), Layer(s, None, 0)).state == s
 
 
+@law
 @given(a=layers(), b=layers(), c=layers(), v=unit)
 def test_dominant_overlap_distributes_over_sum(a, b, c, v):
     a = Layer(a.state, None, 10)
@@ -516,6 +538,7 @@ def _normalised(ints):
     return [x / total for x in ints]
 
 
+@law
 @given(args=blend_args)
 def test_blend_order_independent_exactly(args):
     sts, raw, perm = args
@@ -526,6 +549,7 @@ def test_blend_order_independent_exactly(args):
 
 
 @pytest.mark.parametrize("dom", domains.names())
+@law
 @given(data=st.data())
 def test_blend_closed_on_each_domain(dom, data):
     sts = data.draw(st.lists(states(dom), min_size=1, max_size=3))
@@ -533,11 +557,13 @@ def test_blend_closed_on_each_domain(dom, data):
     assert domains.get(dom).contains(REAL.blend(sts, ws))
 
 
+@law
 @given(s=states(), t=states(), v=st.floats(0.5, 1))
 def test_blend_of_two_is_the_sum_for_v_at_least_half(s, t, v):
     assert law_blend_two_is_add(REAL, s, t, v)
 
 
+@law
 @given(s=states(), t=states(), v=unit)
 def test_blend_of_two_is_the_sum_up_to_one(s, t, v):
     assert maxdiff(REAL.blend([s, t], [v, 1.0 - v]), REAL.add(s, t, v)) <= 1
