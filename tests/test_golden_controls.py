@@ -96,11 +96,9 @@ print(json.dumps(G.current_signature()))
 
 
 def caps_cases() -> list[dict]:
-    """What the goldens hold: every basic expression (front), two in three-quarter, an open jaw, a figure."""
-    from test_goldens_face import BASIC
-
-    cases = [G.render_inputs(e, view="front", size=SIZE) for e in BASIC]
-    cases += [G.render_inputs(e, view="three-quarter-left", size=SIZE) for e in ("anger", "surprise")]
+    """Like the goldens: expressions in the front and three-quarter views, an open jaw, a paper figure."""
+    cases = [G.render_inputs(e, view="front", size=SIZE) for e in ("neutral", "joy", "anger", "surprise")]
+    cases += [G.render_inputs(e, view="three-quarter-left", size=SIZE) for e in ("sadness", "disgust")]
     cases.append(G.render_inputs({"open_jaw": OPEN_JAW}, size=SIZE))
     cases.append({"kind": "figure", "figure": "fig5", "panel_size": SIZE})
     return cases

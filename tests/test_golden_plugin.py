@@ -32,6 +32,18 @@ def test_other(golden):
 '''
 
 
+def seed(pytester):
+    """Write the two goldens of TEST_FILE directly (as --golden-update would), saving a pytest run."""
+    from facerender.golden import GoldenStore
+
+    ns: dict = {}
+    exec(TEST_FILE.format(eye_dx=0), ns)
+    store = GoldenStore(pytester.path / "golden_images")
+    store.save("faces/cartoon", ns["face"](), inputs={"note": "synthetic"})
+    store.save("other", ns["face"]())
+    return store
+
+
 def run(pytester, eye_dx=0, *args):
     pytester.makepyfile(test_faces=TEST_FILE.format(eye_dx=eye_dx))
     return pytester.runpytest_subprocess(*PLUGIN_ARGS, *args)
@@ -77,11 +89,9 @@ def test_update_then_pass_then_fail_with_artefacts(pytester):
 
 
 def test_unused_goldens_are_reported(pytester):
-    run(pytester, 0, "--golden-update").assert_outcomes(passed=2)
-    from facerender.golden import GoldenStore
     from test_golden import face
 
-    GoldenStore(pytester.path / "golden_images").save("stale/old", face(96))  # no test uses this one
+    seed(pytester).save("stale/old", face(96))  # no test uses this one
     res = run(pytester, 0)
     res.assert_outcomes(passed=2)
     res.stdout.fnmatch_lines(["*1 golden(s) in * not used by any test of this run: stale/old*"])
@@ -92,7 +102,7 @@ def test_unused_goldens_are_reported(pytester):
 
 
 def test_thresholds_and_tier_from_ini(pytester):
-    run(pytester, 0, "--golden-update").assert_outcomes(passed=2)
+    seed(pytester)
     pytester.makeini("[pytest]\ngolden_ssim_min = 0.01\ngolden_max_bad_pixels = 100000\n")
     run(pytester, 2).assert_outcomes(passed=2)  # a loose tolerance lets the moved eye through
     pytester.makeini("[pytest]\ngolden_ssim_min = 7\n")
