@@ -24,13 +24,13 @@ from facerender.algebra import add_batch, amplify_batch, overlap_batch, sum_weig
 N = faps.N_FAPS
 
 
-def best_time(fn, repeat: int) -> float:
+def best_time(fn, repeat: int, clock=time.perf_counter) -> float:
     fn()  # warm up (allocations, caches)
     times = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(clock() - t0)
     return min(times)
 
 
@@ -103,7 +103,9 @@ def main() -> None:
           f"{args.repeat}; numpy {np.__version__}, Python {platform.python_version()}, {os.cpu_count()} CPUs, "
           f"load average {load:.2f}")
     print("M states/s; 'plain numpy' is np.rint(v*s + (1-v)*t).astype(int) without checks")
-    head = ["operator", "threads=2", "threads=1", "1, no check", "plain numpy", "loop", "vs loop", "vs plain"]
+    print("(cpu: one thread timed by process CPU time, which other processes on a busy machine disturb less)")
+    head = ["operator", "threads=2", "threads=1", "1, cpu", "1, no check", "plain numpy", "loop", "vs loop",
+            "vs plain"]
     print(f"{head[0]:<17}" + "".join(f"{h:>12}" for h in head[1:]))
     saved = os.environ.get("FACERENDER_THREADS")
     for name, batched, unchecked, plain, loop, subset in cases:
@@ -114,10 +116,12 @@ def main() -> None:
         t2 = best_time(batched, args.repeat)
         os.environ["FACERENDER_THREADS"] = "1"
         t1 = best_time(batched, args.repeat)
+        tc = best_time(batched, args.repeat, time.process_time)
         tu = best_time(unchecked, args.repeat) if unchecked else None
         tp = best_time(plain, args.repeat) if plain else None
         tl = best_time(loop, max(1, args.repeat // 2))
-        cols = [n / t2 / 1e6, n / t1 / 1e6, n / tu / 1e6 if tu else None, n / tp / 1e6 if tp else None, m / tl / 1e6]
+        cols = [n / t2 / 1e6, n / t1 / 1e6, n / tc / 1e6, n / tu / 1e6 if tu else None, n / tp / 1e6 if tp else None,
+                m / tl / 1e6]
         text = "".join(f"{c:>12.2f}" if c is not None else f"{'-':>12}" for c in cols)
         best = max(n / t2, n / t1)
         vs_plain = f"{best / (n / tp):>11.1f}x" if tp else f"{'-':>12}"
