@@ -87,7 +87,9 @@ def check_image(image: Any, what: str = "image") -> np.ndarray:
     if image.dtype != np.uint8:
         raise ImageFormatError(f"{what} must have dtype uint8 (0..255), got {image.dtype}")
     if image.ndim != 3 or image.shape[2] != 3:
-        raise ImageFormatError(f"{what} must have shape (H, W, 3) (RGB), got {image.shape}")
+        hint = " (an RGBA render: render with an opaque background, e.g. background='white')" \
+            if image.ndim == 3 and image.shape[2] == 4 else ""
+        raise ImageFormatError(f"{what} must have shape (H, W, 3) (RGB), got {image.shape}{hint}")
     if min(image.shape[:2]) < MIN_SIDE:
         raise ImageFormatError(f"{what} is {image.shape[1]}x{image.shape[0]} px; the SSIM window needs at least "
                                f"{MIN_SIDE} px per side")
