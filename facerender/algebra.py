@@ -416,21 +416,22 @@ def overlap_batch(a, b, mask_a=None, mask_b=None, prio_a=0, prio_b=0, *, names=(
             y = np.greater_equal(nza, nzb, out=y_buf[:k])  # not (B present, A absent)
             np.logical_and(y, gt, out=y)
             a_wins = np.logical_or(x, y, out=x)
-            # Select arithmetically, B + (A - B) * w with w in {0, 1}: masked copies (np.where,
-            # copyto where=) branch per element and are ~10x slower on irregular masks.
-            w = w_buf[:k]
-            np.copyto(w, a_wins)
+            # Select with bit masks, B + ((A - B) & m) with m = 0 or -1 (all bits): masked copies
+            # (np.where, copyto where=) branch per element and are ~10x slower on irregular masks.
+            m = w_buf[:k]
+            np.copyto(m, a_wins)
+            np.negative(m, out=m)
             d = np.subtract(A, B, out=d_buf[:k])
-            np.multiply(d, w, out=d)
+            np.bitwise_and(d, m, out=d)
             np.add(d, B, out=values[i:j])
             if return_priority:
                 pdst = priority[i:j]
                 if per_row_prio:
                     np.subtract(PA, PB, out=d)
-                    np.multiply(d, w, out=d)
+                    np.bitwise_and(d, m, out=d)
                     np.add(d, PB, out=pdst)
                 else:
-                    np.multiply(w, dprio, out=pdst)
+                    np.bitwise_and(m, dprio, out=pdst)
                     np.add(pdst, pb, out=pdst)
         return step
 
