@@ -202,7 +202,7 @@ def test_bad_states(state):
 def test_vertex_normals_are_radial_on_a_sphere_and_deterministic():
     m = trimesh.creation.icosphere(3)
     n = R.vertex_normals(m.vertices, m.faces)
-    assert np.allclose(np.linalg.norm(n, axis=1), 1)
+    assert np.allclose(np.linalg.norm(n, axis=1), 1, atol=1e-6)
     assert np.einsum("ij,ij->i", n, m.vertices / np.linalg.norm(m.vertices, axis=1)[:, None]).min() > 0.99
     assert R.vertex_normals(m.vertices, m.faces).tobytes() == n.tobytes()
     flipped = R.vertex_normals(m.vertices, m.faces[:, ::-1])
@@ -247,7 +247,7 @@ def test_vertex_normals_match_a_direct_scatter_and_ignore_unused_vertices():
     np.add.at(direct, m.faces.ravel(), np.repeat(fn, 3, axis=0))
     direct[:-1] /= np.linalg.norm(direct[:-1], axis=1)[:, None]
     got = R.VertexNormals(m.faces, len(v))(v)
-    assert np.allclose(got, direct, atol=1e-12) and (got[-1] == 0).all()
+    assert np.allclose(got, direct, atol=1e-5) and (got[-1] == 0).all()
     with pytest.raises(R.RenderError):
         R.VertexNormals(m.faces, 10)
 
