@@ -209,7 +209,9 @@ def build() -> BuiltFace:
     mr, ml = k["mouth_mid"]
     fp["2.6"], fp["2.7"] = upper_at(mouth, ml), upper_at(mouth, mr)
     fp["2.8"], fp["2.9"] = lower_at(mouth, ml), lower_at(mouth, mr)
-    fp["8.3"], fp["8.4"] = int(g[rm, cm1 + 1]), int(g[rm, cm0 - 1])
+    # the outer corners (commissures) lie a few millimetres beyond the ends of the slit, on the lip line
+    k_out = int(np.argmin(np.abs(v[g[rm, cm1:cm1 + 12], 0] - (rec["mouth"]["corner_x"] + rec["mouth"]["outer_corner_gap"]))))
+    fp["8.3"], fp["8.4"] = int(g[rm, cm1 + k_out]), int(g[rm, cm0 - k_out])
 
     skin_ids = np.arange(nv_skin)
     is_skin = np.zeros(len(V), bool)
@@ -280,7 +282,7 @@ def build() -> BuiltFace:
         fp[ids_[0]] = nearest_front(xb, yb, brow_mask)
         fp[ids_[1]] = nearest_front(-xb, yb, brow_mask)
     fp["5.1"], fp["5.2"] = nearest_front(0.040, -0.030, is_skin), nearest_front(-0.040, -0.030, is_skin)
-    fp["5.3"], fp["5.4"] = nearest_front(0.050, -0.010, is_skin), nearest_front(-0.050, -0.010, is_skin)
+    fp["5.3"], fp["5.4"] = nearest_front(0.050, -0.021, is_skin), nearest_front(-0.050, -0.021, is_skin)
 
     tongue_ids = np.arange(off_to, off_to + len(to_v))
     tv = V[tongue_ids]

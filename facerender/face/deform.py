@@ -53,6 +53,19 @@ def partition_sets() -> tuple[tuple[int, ...], ...]:
         return tuple(tuple(int(x) for x in r["faps"].split(";")) for r in csv.DictReader(fh))
 
 
+def _elongated_distance(delta: np.ndarray, direction, along: float) -> np.ndarray:
+    """Distance with the component along the FAP's direction divided by ``along`` (>1 stretches the
+    falloff in the direction of motion, so a large move shears the skin instead of folding it)."""
+    d = np.asarray(direction, dtype=np.float64)
+    n = np.linalg.norm(d)
+    if n == 0 or along == 1.0:
+        return np.linalg.norm(delta, axis=1)
+    d = d / n
+    par = delta @ d
+    perp = delta - par[:, None] * d
+    return np.sqrt(np.einsum("ij,ij->i", perp, perp) + (par / along) ** 2)
+
+
 def _rot_x(a):
     c, s = np.cos(a), np.sin(a)
     o, z = np.ones_like(a), np.zeros_like(a)
@@ -101,8 +114,12 @@ class Deformer:
                 share = w
             else:
                 radius = float(row["radius_x0"]) * unit * 1024.0
-                share = region_mask(model, row["mask"]) * side_weight(model, f.side)
-                w = raised_cosine(np.linalg.norm(v0 - p, axis=1) / radius) * share
+                inward = f.side in ("left", "right") and f.vector[0] * p[0] < 0
+                share = region_mask(model, row["mask"]) * side_weight(model, f.side, abs(p[0]) if inward else None)
+                fpv = model.feature_points.get(f.feature_point)
+                if fpv is not None and 0.0 < share[fpv] < 1.0:  # a point at a mask's edge: rescale, no spike
+                    share = np.minimum(1.0, share / share[fpv])
+                w = raised_cosine(_elongated_distance(v0 - p, f.vector, float(row["along"] or 1.0)) / radius) * share
                 rigid = RIGID_OF_MASK.get(row["mask"])
                 if rigid is not None:
                     w = np.where(model.region == model.region_names.index(rigid), 1.0, w)
@@ -257,7 +274,8 @@ class Deformer:
 
         side = mouth_side(m)
         out = {}
-        for name, contour, sel in (("up", self.lip_up, side > 0.999), ("lo", self.lip_lo, side < -0.999)):
+        soft = np.isin(m.region, [m.region_names.index(n) for n in ("teeth_upper", "teeth_lower", "tongue")], invert=True)
+        for name, contour, sel in (("up", self.lip_up, (side > 0.999) & soft), ("lo", self.lip_lo, (side < -0.999) & soft)):
             cand = np.nonzero(sel)[0]
             j = np.clip(np.searchsorted(x_c, self.v0[cand, 0]), 0, len(x_c) - 1)
             jl = np.clip(j - 1, 0, len(x_c) - 1)
@@ -291,19 +309,17 @@ class Deformer:
             disp = (self.basis.T @ V.T).T  # (n, 3 * touched)
             out[:, self.touched, :] += disp.reshape(n, len(self.touched), 3)
         for lid in self.lids:
-            if nz[lid["top"]] or nz[lid["bot"]]:
-                self._lids(out, V, lid)
+            _frames(self._lids, out, V, [lid["top"], lid["bot"]], lid)
         for eye in self.eyes:
-            if nz[eye["yaw"]] or nz[eye["pitch"]] or nz[eye["dil"]]:
-                self._eye(out, V, eye)
-        if len(self.tongue_ids) and nz[I["tongue_roll"]]:
-            self._tongue_roll(out, V)
-        if self.jaw_ok and nz[I["open_jaw"]]:
-            self._jaw(out, V)
+            _frames(self._eye, out, V, [eye["yaw"], eye["pitch"], eye["dil"]], eye)
+        if len(self.tongue_ids):
+            _frames(self._tongue_roll, out, V, [I["tongue_roll"]])
+        if self.jaw_ok:
+            _frames(self._jaw, out, V, [I["open_jaw"]])
         if self.lips_ok:
             self._lip_contact(out)
-        if self.head_pivot is not None and (nz[I["head_pitch"]] or nz[I["head_yaw"]] or nz[I["head_roll"]]):
-            self._head(out, V)
+        if self.head_pivot is not None:
+            _frames(self._head, out, V, [I["head_pitch"], I["head_yaw"], I["head_roll"]])
         return out[0] if single else out
 
     def _lids(self, out, V, lid):
@@ -407,6 +423,19 @@ class Deformer:
         rotated = np.einsum("nij,nvj->nvi", R, out - c) + c
         w = self.head_w[None, :, None]
         out[:] = w * rotated + (1 - w) * out
+
+
+def _frames(step, out, V, columns, *args) -> None:
+    """Run ``step`` only on the frames where one of its FAPs is non-zero (the others stay bit-exact)."""
+    rows = np.nonzero(np.any(V[:, columns] != 0, axis=1))[0]
+    if len(rows) == 0:
+        return
+    if len(rows) == len(V):
+        step(out, V, *args)
+        return
+    sub = out[rows]
+    step(sub, V[rows], *args)
+    out[rows] = sub
 
 
 def _check_values(values) -> np.ndarray:

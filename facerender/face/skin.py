@@ -335,6 +335,11 @@ def build_skin(recipe: dict) -> Skin:
         ph_c = head.points(lam_c, beta_v[idx])
         wi = w[idx][:, None]
         verts[idx] = verts[idx] + wi * (pe - ph_c)
+        # nothing of the socket may dip inside the lid surface in front of the eyeball (no sclera shows through)
+        rel = verts[idx] - E
+        r = np.linalg.norm(rel, axis=1)
+        inside = (rel[:, 2] > 0) & (r < rho)
+        verts[idx[inside]] = E + rel[inside] * (rho / r[inside])[:, None]
         eye_w[idx] = np.maximum(eye_w[idx], w[idx])
         eye_side[idx[w[idx] > 0]] = sgn
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .regions import ID, member
-from .shapes import raised_cosine, smoothstep
+from .shapes import raised_cosine, smootherstep, smoothstep
 
 MIDLINE_BLEND = 0.004  # metres: a left FAP fades to 0 over this distance across the midline
 
@@ -34,10 +34,10 @@ def mouth_line_y(model) -> float:
 
 
 def lidness(model) -> np.ndarray:
-    """1 on the eyelids, fading to 0 within 3 mm: masks FAPs that must not drag a lid off its eyeball."""
+    """1 on the eyelids, fading to 0 within 9 mm: masks FAPs that must not drag a lid off its eyeball."""
     key = "lidness"
     if key not in model._cache:
-        model._cache[key] = _near_region(model, ("upper_lid_l", "upper_lid_r", "lower_lid_l", "lower_lid_r"), 0.003)
+        model._cache[key] = _near_region(model, ("upper_lid_l", "upper_lid_r", "lower_lid_l", "lower_lid_r"), 0.009)
     return model._cache[key]
 
 
@@ -81,6 +81,9 @@ def region_mask(model, name: str) -> np.ndarray:
         m = skin * not_lid
         if name == "brows":
             m = m * np.where(member(reg, ("upper_lip", "lower_lip", "chin")), 0.0, 1.0)
+            if "3.1" in model.fp_positions:  # brows move the forehead and the upper lids' skin, not the cheeks
+                y_lid = float(model.fp("3.1")[1])
+                m = m * smootherstep(y_lid - 0.002, y_lid + 0.010, model.vertices[:, 1])
     elif name == "tongue":
         m = member(reg, ("tongue",)).astype(np.float64)
     elif name in ("ear_l", "ear_r"):
@@ -93,14 +96,19 @@ def region_mask(model, name: str) -> np.ndarray:
     return m
 
 
-def side_weight(model, side: str) -> np.ndarray:
-    """1 on the FAP's own side of the face, 0 on the other, a narrow blend across the midline."""
+def side_weight(model, side: str, towards_midline_from: float | None = None) -> np.ndarray:
+    """1 on the FAP's own side of the face, 0 on the other, a narrow blend across the midline.
+
+    A FAP that pushes skin towards the midline (``towards_midline_from`` = |x| of its feature point)
+    fades out gradually from its point to the midline instead, so the skin it pushes is not crushed there.
+    """
     x = model.vertices[:, 0]
-    if side == "left":
-        return smoothstep(-MIDLINE_BLEND, MIDLINE_BLEND, x)
-    if side == "right":
-        return smoothstep(MIDLINE_BLEND, -MIDLINE_BLEND, x)
-    return np.ones(len(x))
+    if side not in ("left", "right"):
+        return np.ones(len(x))
+    s = x if side == "left" else -x
+    if towards_midline_from:
+        return smootherstep(0.0, 0.9 * towards_midline_from, s)
+    return smoothstep(-MIDLINE_BLEND, MIDLINE_BLEND, s)
 
 
 def jaw_weight(model) -> np.ndarray:
@@ -128,15 +136,18 @@ def jaw_weight(model) -> np.ndarray:
     top = y_ref + 0.006 * u
     bottom = y_ref - 1e-4 - 0.02 * u
     w = smoothstep(top, bottom, yy)
-    w = w * smoothstep(hinge[2] - 0.012, hinge[2] + 0.006, z)
+    # the lower lip itself hangs on the mandible, tapering to the field's value at the corners
+    w = np.where(lower_side, np.maximum(w, 1.0 - smootherstep(0.5 * xc, 1.0 * xc, np.abs(x))), w)
+    w = w * smootherstep(hinge[2] - 0.03, hinge[2] + 0.01, z)
     # under the chin: fade into the neck below the line from the chin bottom to the jaw angles
     chin = model.fp("2.1")
     ang = model.fp("2.13") if "2.13" in model.fp_positions else chin + [0.055, 0.03, -0.05]
     s = np.clip((chin[2] - z) / max(chin[2] - ang[2], 1e-6), 0.0, 1.0)
     y_under = chin[1] + (ang[1] - chin[1]) * s
-    w = w * smoothstep(y_under - 0.022, y_under - 0.002, y)
+    y_base = float(np.min(y))  # the neck's base holds still; the throat stretches all the way down
+    w = w * smootherstep(y_base + 0.005, y_under - 0.002, y)
     w = np.where(member(reg, ("teeth_lower", "tongue")), 1.0, w)
-    w = np.where(member(reg, ("upper_lip", "mouth_upper", "teeth_upper", "eyeball_l", "eyeball_r", "ear_l",
+    w = np.where(member(reg, ("teeth_upper", "eyeball_l", "eyeball_r", "ear_l",
                                "ear_r", "nose", "upper_lid_l", "upper_lid_r", "lower_lid_l", "lower_lid_r")), 0.0, w)
     model._cache[key] = w
     return w

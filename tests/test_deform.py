@@ -1,0 +1,301 @@
+"""Deformation of the face by FAPs: exact feature-point motion, regions, rotations, no folds or interpenetration."""
+from __future__ import annotations
+
+import csv
+from importlib import resources
+
+import numpy as np
+import pytest
+
+from facerender import faps
+from facerender.face.deform import DeformError, deform, deformer, out_of_range
+from facerender.face.model import FaceModel
+from facerender.face.weights import MIDLINE_BLEND
+
+ROTATED = {"open_jaw", "close_t_l_eyelid", "close_t_r_eyelid", "close_b_l_eyelid", "close_b_r_eyelid"}
+
+
+@pytest.fixture(scope="module")
+def model():
+    m = FaceModel.default()
+    deformer(m)  # build the basis once for the module
+    return m
+
+
+def state(**values) -> np.ndarray:
+    v = np.zeros(faps.N_FAPS)
+    for k, x in values.items():
+        v[faps.index(k)] = x
+    return v
+
+
+def _tested_ranges() -> dict[int, tuple[int, int]]:
+    with resources.files("facerender.data").joinpath("face/tested_ranges.csv").open(newline="") as fh:
+        return {int(r["fap"]): (int(r["min"]), int(r["max"])) for r in csv.DictReader(fh)}
+
+
+def face_normals(model, verts):
+    f = model.faces
+    a, b, c = verts[..., f[:, 0], :], verts[..., f[:, 1], :], verts[..., f[:, 2], :]
+    return np.cross(b - a, c - a)
+
+
+def flipped(model, verts) -> np.ndarray:
+    """Number of triangles whose normal turned against the neutral one, per frame."""
+    n0 = face_normals(model, model.vertices)
+    ok = np.linalg.norm(n0, axis=1) > 1e-12
+    return ((np.einsum("...ij,ij->...i", face_normals(model, verts), n0) <= 0) & ok).sum(axis=-1)
+
+
+@pytest.mark.parametrize("fap", [f for f in faps.low_level() if f.kind == "translation"], ids=lambda f: f.name)
+def test_translation_moves_its_feature_point_exactly(model, fap):
+    for value in (-137, 211):
+        out = deform(model, state(**{fap.name: value}))
+        i = model.feature_points[fap.feature_point]
+        got = out[i] - model.vertices[i]
+        want = value * model.fapu[fap.unit] * np.asarray(fap.vector)
+        if fap.name in ROTATED:  # rotations about a hinge or the eyeball: exact along the FAP's axis
+            axis = int(np.argmax(np.abs(fap.vector)))
+            if fap.name == "open_jaw" and value < 0:
+                continue
+            assert got[axis] == pytest.approx(want[axis], rel=1e-6)
+        else:
+            np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6 * np.linalg.norm(want))
+
+
+def test_falloff_never_moves_skin_further_than_the_feature_point(model):
+    d = deformer(model)
+    B = d.basis.toarray()
+    for f in faps.low_level():
+        if f.index in d.translation_faps and f.number not in (14, 15):
+            per_vertex = np.linalg.norm(B[f.index].reshape(-1, 3), axis=1)
+            assert per_vertex.max() <= model.fapu[f.unit] * (1 + 1e-12), f.name
+
+
+def test_shapes_batches_and_purity(model):
+    v0 = model.vertices.copy()
+    s = np.stack([state(), state(open_jaw=300, raise_l_cornerlip=80), state(head_yaw=20000, yaw_l_eyeball=30000)])
+    keep = s.copy()
+    batch = deform(model, s)
+    assert batch.shape == (3,) + v0.shape
+    for k in range(3):
+        assert np.array_equal(deform(model, s[k]), batch[k])
+    assert np.array_equal(batch[0], v0)
+    assert np.array_equal(s, keep) and np.array_equal(model.vertices, v0)
+    with pytest.raises(DeformError, match="shape"):
+        deform(model, np.zeros(65))
+    with pytest.raises(DeformError, match="NaN"):
+        deform(model, np.full(66, np.nan))
+
+
+def _moved(model, out, tol=1e-12):
+    return np.linalg.norm(out - model.vertices, axis=1) > tol
+
+
+def test_upper_lip_faps_never_move_the_lower_lip_and_vice_versa(model):
+    """The displacement fields are exclusive; only the lip contact lets a lip that moves into the other push it."""
+    lower = np.isin(model.region, [model.region_names.index(n) for n in ("lower_lip", "mouth_lower", "chin", "teeth_lower", "tongue")])
+    upper = np.isin(model.region, [model.region_names.index(n) for n in ("upper_lip", "mouth_upper", "teeth_upper", "nose")])
+    B = deformer(model).basis.toarray()
+    touched = deformer(model).touched
+
+    def field_moves(name, mask):
+        w = np.abs(B[faps.index(name)]).reshape(-1, 3).sum(axis=1)
+        return (w[mask[touched]] > 0).any()
+
+    for name in ("lower_t_midlip", "lower_t_lip_lm", "lower_t_lip_rm", "lower_t_midlip_o", "lower_t_lip_lm_o",
+                 "lower_t_lip_rm_o", "push_t_lip"):
+        assert not field_moves(name, lower), name
+        out = deform(model, state(**{name: -200 if name.startswith("lower") else 200}))  # away from the other lip
+        assert not _moved(model, out)[lower].any(), name
+    for name in ("raise_b_midlip", "raise_b_lip_lm", "raise_b_lip_rm", "raise_b_midlip_o", "raise_b_lip_lm_o",
+                 "raise_b_lip_rm_o", "push_b_lip", "depress_chin"):
+        assert not field_moves(name, upper), name
+        out = deform(model, state(**{name: -200 if name.startswith(("raise", "depress")) else 200}))
+        assert not _moved(model, out)[upper].any(), name
+    # pressing the upper lip down into the lower one pushes it down: they never pass through each other
+    out = deform(model, state(lower_t_midlip=200))
+    assert out[model.feature_points["2.3"], 1] <= out[model.feature_points["2.2"], 1]
+
+
+def test_left_faps_stay_on_the_left(model):
+    right = model.vertices[:, 0] < -MIDLINE_BLEND
+    for f in faps.low_level():
+        if f.side != "left" or f.name.startswith("close_"):
+            continue
+        value = 20000 if f.kind == "rotation" else (-150 if f.name.startswith(("lower_t", "raise_b")) else 150)  # lips part
+        out = deform(model, state(**{f.name: value}))
+        assert not _moved(model, out, 1e-9)[right].any(), f.name  # (the lip contact may pass on < 1 nm)
+        mirror = f.name.replace("_l_", "_r_").replace("_lm", "_rm")
+        assert mirror != f.name
+        out_r = deform(model, state(**{mirror: value}))
+        assert not _moved(model, out_r, 1e-9)[model.vertices[:, 0] > MIDLINE_BLEND].any(), mirror
+
+
+def test_open_jaw_drops_the_chin_exactly_and_carries_teeth_and_tongue_rigidly(model):
+    mns = model.fapu["MNS"]
+    reg = model.regions
+    for value in (200, 600, 1080):
+        out = deform(model, state(open_jaw=value))
+        assert out[model.feature_points["2.1"], 1] - model.fp("2.1")[1] == pytest.approx(-value * mns, rel=1e-9)
+        assert np.array_equal(out[reg["teeth_upper"]], model.vertices[reg["teeth_upper"]])
+        for part in ("teeth_lower", "tongue"):
+            ids = reg[part][::37]
+            d0 = np.linalg.norm(model.vertices[ids][:, None] - model.vertices[ids][None], axis=-1)
+            d1 = np.linalg.norm(out[ids][:, None] - out[ids][None], axis=-1)
+            np.testing.assert_allclose(d1, d0, atol=1e-12)
+        assert out[model.feature_points["9.9"], 1] < model.fp("9.9")[1]  # lower teeth went down
+    # the mouth opens: the inner lips part by about the chin's drop
+    out = deform(model, state(open_jaw=600))
+    assert model.fp("2.2")[1] - out[model.feature_points["2.3"], 1] > 0.5 * 600 * mns
+
+
+@pytest.mark.parametrize("eye", ["l", "r"])
+def test_eyelids_close_without_gap_and_slide_over_the_eyeball(model, eye):
+    top, bot = f"close_t_{eye}_eyelid", f"close_b_{eye}_eyelid"
+    E = np.asarray(model.pivots[f"eye_{eye}"]["centre"])
+    R = model.pivots[f"eye_{eye}"]["radius"] * 1.035  # the cornea's bulge
+    up, lo = model.contours[f"lid_upper_{eye}"], model.contours[f"lid_lower_{eye}"]
+    lids = np.concatenate([model.regions[f"upper_lid_{eye}"], model.regions[f"lower_lid_{eye}"]])
+    R_eye = model.pivots[f"eye_{eye}"]["radius"]
+
+    def outside_eyeball(v):
+        """Every lid vertex is outside the eyeball (whose cornea bulges 3.5 % over the iris)."""
+        d = v[lids] - E
+        r = np.linalg.norm(d, axis=1)
+        in_front = d[:, 2] / r > np.cos(np.arcsin(model.fapu["IRISD"] * 512 / R_eye))
+        return (r >= np.where(in_front, R, R_eye) - 1e-9).all()
+    for t in (1024, 700, 512, 300, 0):
+        out = deform(model, state(**{top: t, bot: 1024 - t}))
+        np.testing.assert_allclose(out[up], out[lo], atol=1e-12)  # the margins meet: no gap
+        # every lid vertex stays outside the eyeball: nothing pokes through
+        assert outside_eyeball(out)
+    for t in np.linspace(-600, 1024, 9):
+        out = deform(model, state(**{top: t}))
+        assert (out[up, 1] >= out[lo, 1] - 1e-12).all()  # the upper margin never passes the lower one
+        assert outside_eyeball(out)
+
+
+def test_eyeballs_rotate_about_their_centres_by_value_times_au(model):
+    for eye, pupil in (("l", "3.5"), ("r", "3.6")):
+        E = np.asarray(model.pivots[f"eye_{eye}"]["centre"])
+        g0 = model.fp(pupil) - E
+        for name, value, axis, sign in ((f"yaw_{eye}_eyeball", 30000, 0, +1), (f"pitch_{eye}_eyeball", 25000, 1, -1)):
+            out = deform(model, state(**{name: value}))
+            g = out[model.feature_points[pupil]] - E
+            angle = np.arccos(np.dot(g, g0) / (np.linalg.norm(g) * np.linalg.norm(g0)))
+            assert angle == pytest.approx(value * 1e-5, rel=1e-9)
+            assert np.sign(g[axis]) == sign  # yaw + looks to the face's left, pitch + looks down
+            ids = model.regions[f"eyeball_{eye}"]
+            np.testing.assert_allclose(np.linalg.norm(out[ids] - E, axis=1), np.linalg.norm(model.vertices[ids] - E, axis=1))
+
+
+def test_pupil_dilation_scales_the_pupil(model):
+    ids = model.regions["eyeball_l"]
+    E = np.asarray(model.pivots["eye_l"]["centre"])
+    dark = model.vertex_colors[ids, :3].max(axis=1) < 40
+
+    def pupil_radius(v):
+        local = v[ids][dark] - E
+        return np.hypot(local[:, 0], local[:, 1]).max()
+
+    r0 = pupil_radius(model.vertices)
+    for value in (-300, 300):
+        out = deform(model, state(dilate_l_pupil=value))
+        assert pupil_radius(out) / r0 == pytest.approx(1 + value / 1024, rel=0.02)
+        assert np.array_equal(out[model.regions["eyeball_r"]], model.vertices[model.regions["eyeball_r"]])
+
+
+@pytest.mark.parametrize("name, axis", [("head_pitch", 0), ("head_yaw", 1), ("head_roll", 2)])
+def test_head_rotates_about_7_1(model, name, axis):
+    value = 25000
+    c = model.fp("7.1")
+    out = deform(model, state(**{name: value}))
+    top = model.feature_points["11.4"]
+    a, b = model.vertices[top] - c, out[top] - c
+    assert np.linalg.norm(b) == pytest.approx(np.linalg.norm(a), rel=1e-12)
+    a[axis] = b[axis] = 0.0  # the angle seen along the rotation axis
+    angle = np.arccos(np.clip(np.dot(a, b) / np.sqrt(np.dot(a, a) * np.dot(b, b)), -1, 1))
+    assert angle == pytest.approx(value * 1e-5, rel=1e-9)
+    nose = out[model.feature_points["9.3"]] - model.fp("9.3")
+    if name == "head_pitch":
+        assert nose[1] < 0  # the face turns down
+    elif name == "head_yaw":
+        assert nose[0] > 0  # the face turns to its own left
+    else:
+        assert b[0] < 0  # the top of the head tilts to the face's right
+    base = model.vertices[:, 1] <= model.vertices[:, 1].min() + 1e-6
+    np.testing.assert_allclose(out[base], model.vertices[base], atol=1e-9)  # the neck's base holds
+
+
+def test_tongue_roll_curls_both_sides_up(model):
+    out = deform(model, state(tongue_roll=40000))
+    for fp in ("6.3", "6.4"):
+        assert out[model.feature_points[fp], 1] > model.fp(fp)[1]
+    d3 = out[model.feature_points["6.3"]] - model.fp("6.3")
+    d4 = out[model.feature_points["6.4"]] - model.fp("6.4")
+    assert d3[1] == pytest.approx(d4[1]) and d3[0] == pytest.approx(-d4[0])
+
+
+def test_every_fap_moves_something(model):
+    for f in faps.low_level():
+        value = 20000 if f.kind in ("rotation", "curl") else 100
+        out = deform(model, state(**{f.name: value}))
+        assert _moved(model, out, 1e-6).any(), f.name
+
+
+def test_no_folds_or_lip_interpenetration_across_tested_ranges(model):
+    ranges = _tested_ranges()
+    up, lo = model.contours["lip_upper"], model.contours["lip_lower"]
+    rows = []
+    for f in faps.low_level():
+        lo_v, hi_v = ranges[f.number]
+        for v in (lo_v, hi_v, (lo_v + hi_v) // 2):
+            rows.append(state(**{f.name: v}))
+    states = np.array(rows)
+    for chunk in np.array_split(states, 12):
+        out = deform(model, chunk)
+        assert (flipped(model, out) == 0).all()
+        assert (out[:, up, 1] >= out[:, lo, 1] - 1e-12).all()
+
+
+def test_combined_states_stay_clean(model):
+    smile = dict(stretch_l_cornerlip=110, stretch_r_cornerlip=110, raise_l_cornerlip=120, raise_r_cornerlip=120,
+                 stretch_l_cornerlip_o=110, stretch_r_cornerlip_o=110, raise_l_cornerlip_o=120,
+                 raise_r_cornerlip_o=120, lift_l_cheek=40, lift_r_cheek=40)
+    states = np.array([
+        state(open_jaw=600, **smile),
+        state(open_jaw=400, lower_t_midlip=-150, raise_b_midlip=-300),
+        state(close_t_l_eyelid=700, close_b_l_eyelid=324, close_t_r_eyelid=700, close_b_r_eyelid=324, **smile),
+        state(raise_l_i_eyebrow=300, raise_r_i_eyebrow=300, raise_l_m_eyebrow=250, raise_r_m_eyebrow=250,
+              open_jaw=500, head_pitch=-20000),
+        state(lower_t_midlip=200, raise_b_midlip=200),  # pressed lips: the contact holds
+    ])
+    out = deform(model, states)
+    assert (flipped(model, out) == 0).all()
+    up, lo = model.contours["lip_upper"], model.contours["lip_lower"]
+    assert (out[:, up, 1] >= out[:, lo, 1] - 1e-12).all()
+
+
+# Known weakness (see docs/face.md): the library's Greta-derived profiles fold skin on this face where they
+# push the cheeks and brows a centimetre or more. Strict xfail, so a fix shows up as XPASS.
+_FOLDS = {("joy", 1), ("sadness", 1), ("anger", 1), ("fear", 1), ("disgust", 1)} | {(n, 2) for n in (
+    "joy", "sadness", "anger", "fear", "disgust", "surprise")}
+
+
+@pytest.mark.parametrize("name, strength", [
+    pytest.param(n, k, marks=pytest.mark.xfail((n, k) in _FOLDS, reason="folds skin (known)", strict=True))
+    for k in (1, 2) for n in ("joy", "sadness", "anger", "fear", "disgust", "surprise")])
+def test_basic_expressions_fold_free(model, name, strength):
+    from facerender.library import default_library
+
+    values = strength * np.asarray(default_library().state(name).values, dtype=np.float64)
+    out = deform(model, values)
+    up, lo = model.contours["lip_upper"], model.contours["lip_lower"]
+    assert (out[up, 1] >= out[lo, 1] - 1e-12).all()  # never lip interpenetration, even where skin folds
+    assert flipped(model, out) == 0
+
+
+def test_out_of_range_values_are_named(model):
+    msgs = out_of_range(state(open_jaw=5000, raise_l_i_eyebrow=10))
+    assert len(msgs) == 1 and "open_jaw" in msgs[0] and "5000" in msgs[0]
