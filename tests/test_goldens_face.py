@@ -5,6 +5,10 @@ Each test renders with facerender and checks against ``golden_images/`` through 
 the renderer, rewrite them with ``python -m pytest tests/test_goldens_face.py --golden-update`` and look
 at the new PNGs before committing.
 """
+import csv
+import io
+from importlib import resources
+
 import pytest
 
 from facerender import faps
@@ -14,56 +18,69 @@ SIZE = 256
 VIEWS = ("front", "three-quarter-left")
 BASIC = tuple(e.name for e in default_library().expressions() if e.kind == "basic")
 
-# Single-FAP extremes, at least one per FAP group 2..10: the player's slider limit (faps.csv
-# player_min/max) where the table has one, else the standard's limit. Exceptions, by design:
-# eyeball and head rotations use 30000-40000 units (17-23 degrees; the player's eyeball limit is the
-# standard's +-88 degrees, its head limit +-1 degree), and tongue FAPs are rendered with the jaw open
-# (open_jaw 1080) because a closed mouth hides the tongue.
-OPEN = {"open_jaw": 1080}
+# Single-FAP extremes, two or three per FAP group 2..10: each FAP at one end of the range the face
+# is tested to deform without folds (facerender/data/face/tested_ranges.csv, written with the face),
+# so a golden shows the face at its limit rather than a fold the face is known to make beyond it.
+# Tongue FAPs are rendered with the jaw open at its tested maximum: a closed mouth hides the tongue.
 EXTREMES = [
-    # (values, view)
-    ({"open_jaw": 1080}, "front"),
-    ({"stretch_l_cornerlip": 600}, "front"),
-    ({"raise_b_midlip": -1860}, "front"),
-    ({"depress_chin": 420}, "three-quarter-left"),
-    ({"thrust_jaw": 600}, "profile-left"),
-    ({"close_t_l_eyelid": 1080}, "front"),
-    ({"close_b_r_eyelid": 600}, "front"),
-    ({"yaw_l_eyeball": 40000}, "front"),
-    ({"pitch_r_eyeball": -30000}, "front"),
-    ({"dilate_l_pupil": 420}, "front"),
-    ({"raise_l_i_eyebrow": 900}, "front"),
-    ({"squeeze_r_eyebrow": 900}, "front"),
-    ({"puff_l_cheek": 900}, "front"),
-    ({"lift_r_cheek": 900}, "front"),
-    ({**OPEN, "raise_tongue_tip": 1080}, "front"),
-    ({**OPEN, "thrust_tongue_tip": 1080}, "three-quarter-left"),
-    ({**OPEN, "tongue_roll": 153600}, "front"),
-    ({"head_pitch": 30000}, "front"),
-    ({"head_yaw": -30000}, "front"),
-    ({"head_roll": 30000}, "front"),
-    ({"raise_l_cornerlip_o": 600}, "front"),
-    ({"lower_t_midlip_o": -600}, "front"),
-    ({"stretch_r_nose": 540}, "front"),
-    ({"raise_nose": 680}, "front"),
-    ({"raise_l_ear": 900}, "front"),
-    ({"pull_r_ear": 900}, "front"),
+    # (fap, "min" or "max", view)
+    ("open_jaw", "max", "front"),
+    ("raise_b_midlip", "min", "front"),
+    ("stretch_l_cornerlip", "max", "front"),
+    ("shift_jaw", "max", "front"),
+    ("depress_chin", "max", "three-quarter-left"),
+    ("thrust_jaw", "max", "profile-left"),
+    ("close_t_l_eyelid", "max", "front"),
+    ("close_b_r_eyelid", "max", "front"),
+    ("yaw_l_eyeball", "max", "front"),
+    ("pitch_r_eyeball", "min", "front"),
+    ("dilate_l_pupil", "max", "front"),
+    ("raise_l_i_eyebrow", "max", "front"),
+    ("raise_r_o_eyebrow", "max", "front"),
+    ("squeeze_l_eyebrow", "max", "front"),
+    ("puff_l_cheek", "max", "front"),
+    ("lift_r_cheek", "max", "front"),
+    ("raise_tongue_tip", "max", "front"),
+    ("thrust_tongue_tip", "max", "three-quarter-left"),
+    ("tongue_roll", "max", "front"),
+    ("head_pitch", "max", "front"),
+    ("head_yaw", "max", "front"),
+    ("head_roll", "max", "front"),
+    ("raise_l_cornerlip_o", "max", "front"),
+    ("lower_t_midlip_o", "min", "front"),
+    ("stretch_r_nose", "max", "front"),
+    ("raise_nose", "max", "front"),
+    ("raise_l_ear", "max", "front"),
+    ("pull_r_ear", "max", "front"),
 ]
 
 
-def extreme_name(values: dict, view: str) -> str:
-    """faps/<fap>=<value>[-<view>], naming the FAP the golden is about (not the open jaw under a tongue)."""
-    key = [k for k in values if not (k == "open_jaw" and len(values) > 1)][0]
-    suffix = "" if view == "front" else f"-{view}"
-    return f"faps/{key}_{values[key]}{suffix}"
+def tested_ranges() -> dict[str, tuple[int, int]]:
+    """FAP name -> (min, max) the face deforms cleanly over, from the face's own data file."""
+    text = resources.files("facerender.data").joinpath("face", "tested_ranges.csv").read_text(encoding="utf-8")
+    return {r["name"]: (int(r["min"]), int(r["max"])) for r in csv.DictReader(io.StringIO(text))}
+
+
+def extreme_values(fap: str, end: str) -> dict[str, int]:
+    ranges = tested_ranges()
+    values = {fap: ranges[fap][0 if end == "min" else 1]}
+    if faps.get(fap).group == 6:
+        values = {"open_jaw": ranges["open_jaw"][1], **values}
+    return values
+
+
+def extreme_name(fap: str, end: str, view: str) -> str:
+    return f"faps/{fap}_{end}" + ("" if view == "front" else f"-{view}")
 
 
 def test_the_goldens_cover_every_group_and_the_basic_expressions():
-    groups = {faps.get(k).group for values, _ in EXTREMES for k in values}
+    groups = {faps.get(f).group for f, _, _ in EXTREMES}
     assert groups == set(range(2, 11)), f"FAP groups without an extreme: {set(range(2, 11)) - groups}"
     assert {"neutral", "smile", "joy", "sadness", "anger", "fear", "disgust", "surprise"} <= set(BASIC)
-    names = [extreme_name(v, view) for v, view in EXTREMES]
+    names = [extreme_name(*e) for e in EXTREMES]
     assert len(set(names)) == len(names)
+    for fap, end, _ in EXTREMES:  # an extreme at 0 would be a second neutral golden
+        assert extreme_values(fap, end)[fap] != 0, (fap, end)
 
 
 @pytest.mark.parametrize("view", VIEWS)
@@ -72,6 +89,6 @@ def test_basic_expression(golden, expression, view):
     golden.render(f"face/{expression}-{view}", expression, view=view, size=SIZE)
 
 
-@pytest.mark.parametrize("values, view", EXTREMES, ids=[extreme_name(v, w)[5:] for v, w in EXTREMES])
-def test_single_fap_extreme(golden, values, view):
-    golden.render(extreme_name(values, view), values, view=view, size=SIZE)
+@pytest.mark.parametrize("fap, end, view", EXTREMES, ids=[extreme_name(*e)[5:] for e in EXTREMES])
+def test_single_fap_extreme(golden, fap, end, view):
+    golden.render(extreme_name(fap, end, view), extreme_values(fap, end), view=view, size=SIZE)
