@@ -55,14 +55,14 @@ EXTREMES = [
 ]
 
 
-def tested_ranges() -> dict[str, tuple[int, int]]:
+def face_tested_ranges() -> dict[str, tuple[int, int]]:
     """FAP name -> (min, max) the face deforms cleanly over, from the face's own data file."""
     text = resources.files("facerender.data").joinpath("face", "tested_ranges.csv").read_text(encoding="utf-8")
     return {r["name"]: (int(r["min"]), int(r["max"])) for r in csv.DictReader(io.StringIO(text))}
 
 
 def extreme_values(fap: str, end: str) -> dict[str, int]:
-    ranges = tested_ranges()
+    ranges = face_tested_ranges()
     values = {fap: ranges[fap][0 if end == "min" else 1]}
     if faps.get(fap).group == 6:
         values = {"open_jaw": ranges["open_jaw"][1], **values}
