@@ -103,8 +103,8 @@ def _extra_args(config: pytest.Config) -> list[str]:
             out += ["-p", args[i + 1]]
         elif a.startswith("-p") and "facerender" in a and a != "-p":
             out.append(a)
-    if config.getoption("--golden-dir") is not None:
-        out += ["--golden-dir", config.getoption("--golden-dir")]
+    if config.getoption("--golden-dir") is not None:  # absolute: the command may start with a cd
+        out += ["--golden-dir", str(_resolve(config, config.getoption("--golden-dir"), "golden_dir"))]
     return out
 
 
