@@ -224,6 +224,10 @@ def test_head_rotates_about_7_1(model, name, axis):
         assert nose[0] > 0  # the face turns to its own left
     else:
         assert b[0] < 0  # the top of the head tilts to the face's right
+    chin = out[model.feature_points["2.1"]] - c  # the chin turns with the head, rigidly
+    assert np.linalg.norm(chin) == pytest.approx(np.linalg.norm(model.fp("2.1") - c), rel=1e-12)
+    ears = model.regions["ear_l"]
+    np.testing.assert_allclose(np.linalg.norm(out[ears] - c, axis=1), np.linalg.norm(model.vertices[ears] - c, axis=1))
     base = model.vertices[:, 1] <= model.vertices[:, 1].min() + 1e-6
     np.testing.assert_allclose(out[base], model.vertices[base], atol=1e-9)  # the neck's base holds
 

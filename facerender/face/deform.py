@@ -162,6 +162,9 @@ class Deformer:
         remap[touched] = np.arange(len(touched))
         srow = 3 * remap[rows // 3] + rows % 3
         self.basis = sparse.csr_matrix((vals, (cols, srow)), shape=(N, 3 * len(touched)))
+        # the same basis over all vertices, transposed: one sparse product gives every coordinate's
+        # displacement, so the batch is written once, with no scattered writes
+        self.basis_full_t = sparse.csr_matrix((vals, (rows, cols)), shape=(3 * nv, N))
         self.translation_mask = np.zeros(N, dtype=bool)
         self.translation_mask[self.translation_faps] = True
 
@@ -171,6 +174,7 @@ class Deformer:
         self._init_lips()
         self._init_tongue()
         self.head_w = head_weight(model)
+        self.head_neck = np.nonzero(self.head_w < 1.0)[0]
         self.head_pivot = model.fp("7.1") if "7.1" in model.fp_positions else None
 
     # ---- tables ----------------------------------------------------------------------------------
@@ -303,11 +307,12 @@ class Deformer:
         V = np.where(self.disabled[None, :], 0.0, V)
         n = len(V)
         out = np.empty((n,) + self.v0.shape)
-        out[:] = self.v0
         nz = np.any(V != 0, axis=0)
         if np.any(nz & self.translation_mask):
-            disp = (self.basis.T @ V.T).T  # (n, 3 * touched)
-            out[:, self.touched, :] += disp.reshape(n, len(self.touched), 3)
+            disp = self.basis_full_t @ V.T  # (3V, n)
+            np.add(disp.T, self.v0.reshape(-1), out=out.reshape(n, -1))
+        else:
+            out[:] = self.v0
         for lid in self.lids:
             _frames(self._lids, out, V, [lid["top"], lid["bot"]], lid)
         for eye in self.eyes:
@@ -420,9 +425,13 @@ class Deformer:
         R = (_rot_y(V[:, I["head_yaw"]] * 1e-5) @ _rot_x(V[:, I["head_pitch"]] * 1e-5)
              @ _rot_z(V[:, I["head_roll"]] * 1e-5))
         c = self.head_pivot
-        rotated = np.einsum("nij,nvj->nvi", R, out - c) + c
-        w = self.head_w[None, :, None]
-        out[:] = w * rotated + (1 - w) * out
+        neck = self.head_neck
+        keep = out[:, neck, :]
+        out -= c
+        out[:] = np.einsum("nvj,nij->nvi", out, R, optimize=True)
+        out += c
+        w = self.head_w[neck][None, :, None]  # the neck blends from the rotated head to its fixed base
+        out[:, neck, :] = w * out[:, neck, :] + (1 - w) * keep
 
 
 def _frames(step, out, V, columns, *args) -> None:

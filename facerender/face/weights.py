@@ -163,10 +163,15 @@ def _default_hinge(model):
 
 
 def head_weight(model) -> np.ndarray:
-    """1 above the head pivot 7.1, fading to 0 at the bottom of the neck (the neck bends, its base holds)."""
+    """1 for the whole head down to just under the chin, fading to 0 at the bottom of the neck.
+
+    The head turns rigidly about 7.1; only the neck bends, and its base holds still.
+    """
     key = "head_weight"
     if key not in model._cache:
         y = model.vertices[:, 1]
-        pivot_y = float(model.fp("7.1")[1]) if "7.1" in model.fp_positions else float(np.percentile(y, 20))
-        model._cache[key] = smoothstep(y.min(), pivot_y, y)
+        top = float(model.fp("2.1")[1]) - 0.012 if "2.1" in model.fp_positions else float(np.percentile(y, 20))
+        w = smootherstep(y.min(), top, y)
+        neck_or_skin = member(model.region, ("neck", "jaw_l", "jaw_r", "chin", "scalp"))
+        model._cache[key] = np.where(neck_or_skin, w, 1.0)
     return model._cache[key]
