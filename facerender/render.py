@@ -351,6 +351,34 @@ class _StableProgramCache:
         return len(self._program_cache)
 
 
+def _ordered_scene_class(pyrender):
+    """A pyrender Scene whose light nodes come in the order they were added.
+
+    pyrender binds lights to shader slots by iterating a set of nodes, i.e. in an order that follows
+    memory addresses and changes from process to process; the shader sums the lights in slot order, so
+    rounding moved a few edge pixels by one level between runs. Lights in a fixed order fix that.
+    """
+
+    class OrderedScene(pyrender.Scene):
+        @property
+        def light_nodes(self):
+            nodes = super().light_nodes
+            return [n for n in self.light_order if n in nodes]
+
+        @property
+        def light_order(self):
+            if not hasattr(self, "_light_order"):
+                self._light_order = []
+            return self._light_order
+
+        def add_node(self, node, parent_node=None):
+            super().add_node(node, parent_node=parent_node)
+            if node.light is not None:
+                self.light_order.append(node)
+
+    return OrderedScene
+
+
 class Renderer:
     """A headless renderer of one face model, reused for many frames from the thread that made it.
 
@@ -401,7 +429,7 @@ class Renderer:
             positions=neutral.astype(np.float32), normals=self._normals(neutral).astype(np.float32),
             color_0=colours.astype(np.float32), indices=faces.astype(np.uint32), material=material, mode=4,
         )
-        self._scene = pyrender.Scene(bg_color=[1.0, 1.0, 1.0, 1.0], ambient_light=presets()["ambient"])
+        self._scene = _ordered_scene_class(pyrender)(bg_color=[1.0, 1.0, 1.0, 1.0], ambient_light=presets()["ambient"])
         self._scene.add(pyrender.Mesh([self._primitive]))
         cam = presets()["camera"]
         self._yfov = float(np.radians(cam["yfov_deg"]))

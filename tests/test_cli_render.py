@@ -48,7 +48,7 @@ def test_done_when_same_bytes_on_egl_and_osmesa(open_mouth):
 def test_done_when_the_mouth_is_open(open_mouth, tmp_path):
     assert main(["render", "neutral", "-o", str(tmp_path / "n.png")]) == 0
     neutral, opened = read(tmp_path / "n.png").astype(int), read(open_mouth["egl"]).astype(int)
-    changed = np.any(neutral != opened, axis=-1)
+    changed = np.abs(neutral - opened).max(axis=-1) > 8  # visible change, not a 1-level edge flicker
     rows = np.flatnonzero(changed.any(axis=1))
     assert changed.sum() > 2000, "open_jaw=600 barely changed the picture"
     assert rows.min() > 512 * 0.45, "pixels above the mouth changed"

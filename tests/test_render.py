@@ -303,3 +303,11 @@ def test_the_process_renderer_cannot_switch_backend():
     with pytest.raises(BackendError, match="cannot switch"):
         R.render(np.zeros(faps.N_FAPS, np.int64), size=32, backend=other)
     assert R.render(np.zeros(faps.N_FAPS, np.int64), size=32, backend=current).shape == (32, 32, 3)
+
+
+def test_lights_bind_in_preset_order_not_set_order(egg):
+    # pyrender iterates a set of light nodes (address order, varies per process), and the shader sums
+    # lights in slot order: a varying order moved edge pixels by one level from run to run.
+    order = [n.light.intensity for n in egg._scene.light_nodes]
+    assert order == [float(light["intensity"]) for light in R.presets()["lights"]]
+    assert isinstance(egg._scene.light_nodes, list)
