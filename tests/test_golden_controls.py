@@ -1,6 +1,6 @@
 """Negative and positive controls of the tier-2 comparison, on the real face at 256 px.
 
-Negative: for FAPs of every group, the smallest step we claim to catch must fail the comparison with the
+Negative: for every FAP (all groups), the smallest step we claim to catch must fail the comparison with the
 default thresholds. Positive: the same goldens rendered with another llvmpipe CPU feature set
 (GALLIUM_OVERRIDE_CPU_CAPS=sse4.1, in a subprocess) must still pass tier 2.
 
@@ -27,19 +27,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SIZE = 256
 OPEN_JAW = 1080
 
-# FAPs spread over every group 2..10 (two or three each, both sides, every unit).
-CONTROL_FAPS = (
-    "open_jaw", "raise_b_midlip", "stretch_l_cornerlip", "push_t_lip", "depress_chin",  # 2
-    "close_t_l_eyelid", "close_b_r_eyelid", "yaw_l_eyeball", "pitch_r_eyeball", "thrust_r_eyeball",
-    "dilate_l_pupil",  # 3
-    "raise_l_i_eyebrow", "raise_r_o_eyebrow", "squeeze_l_eyebrow",  # 4
-    "puff_r_cheek", "lift_l_cheek",  # 5
-    "shift_tongue_tip", "raise_tongue", "tongue_roll",  # 6
-    "head_pitch", "head_yaw", "head_roll",  # 7
-    "lower_t_midlip_o", "raise_r_cornerlip_o", "stretch_l_cornerlip_o",  # 8
-    "stretch_r_nose", "raise_nose", "bend_nose",  # 9
-    "raise_l_ear", "pull_r_ear",  # 10
-)
+# Every low-level FAP (all groups 2..10): the claim is made for each of them.
+CONTROL_FAPS = faps.names()
 
 
 def claimed_step(name: str) -> int:
