@@ -44,7 +44,7 @@ FIGURES: tuple[FigureSpec, ...] = (
     FigureSpec("fig2", "Fig. 2 - the sum (A = anger, S = smile)", (
         Panel("anger", "anger"),
         Panel("smile", "smile"),
-        Panel("anger +[0.5] smile", "A +0.5 S"),
+        Panel("anger +[0.5] smile", "A +[0.5] S  (v = 0.5)"),
         Panel("neutral", "neutral"),
     )),
     FigureSpec("fig3", "Fig. 3 - the amplifier, w = 2", (
