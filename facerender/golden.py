@@ -110,22 +110,27 @@ def background_colour(image: np.ndarray, what: str = "image") -> np.ndarray:
     A face render has a uniform background around the head (the neck may reach the bottom edge); an
     image without one is not something this comparison is meant for.
     """
-    border = np.concatenate([image[0], image[-1], image[1:-1, 0], image[1:-1, -1]])
-    colours, counts = np.unique(border, axis=0, return_counts=True)
+    border = np.concatenate([image[0], image[-1], image[1:-1, 0], image[1:-1, -1]]).astype(np.uint32)
+    packed = (border[:, 0] << 16) | (border[:, 1] << 8) | border[:, 2]  # 1-D unique is much faster than axis=0
+    colours, counts = np.unique(packed, return_counts=True)
     best = int(np.argmax(counts))
     if counts[best] < 0.5 * len(border):
         raise NotAFaceRenderError(f"{what} is not a face render: no uniform background colour on its border "
                                   f"(the commonest border colour covers {100 * counts[best] / len(border):.0f}%)")
-    return colours[best]
+    c = int(colours[best])
+    return np.array([c >> 16, (c >> 8) & 255, c & 255], dtype=np.uint8)
 
 
-def foreground_mask(image: np.ndarray, what: str = "image") -> np.ndarray:
-    """(H, W) bool: pixels that differ from the background colour; raises if the image is blank."""
-    mask = np.any(image != background_colour(image, what), axis=-1)
-    frac = mask.mean()
-    if frac < 0.005:
+def foreground_mask(image: np.ndarray, what: str = "image", step: int = 1) -> np.ndarray:
+    """(H, W) bool: pixels that differ from the background colour; raises if the image is blank.
+
+    ``step`` > 1 looks at every step-th row and column only (a cheap check that the image is a render).
+    """
+    sub = image[::step, ::step]
+    mask = np.any(sub != background_colour(image, what), axis=-1)
+    if mask.mean() < 0.005:
         raise NotAFaceRenderError(f"{what} is not a face render: it is blank (only {mask.sum()} non-background "
-                                  f"pixels)")
+                                  f"pixels{' sampled' if step > 1 else ''})")
     return mask
 
 
@@ -230,8 +235,8 @@ def compare(
                         shape=tuple(a.shape), thresholds=thr)
     forced = requested == 2
     if exact and not forced:
-        # identical pixels: the verdict needs no SSIM; still check it is a face render (cheap)
-        foreground_mask(a, "actual image")
+        # identical pixels: the verdict needs no SSIM; still check it is a face render (on a subsample)
+        foreground_mask(a, "actual image", step=4)
         result.reason = "identical pixels"
         return result
     diff = np.abs(a.astype(np.int16) - e.astype(np.int16)).max(axis=-1)
