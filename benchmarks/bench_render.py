@@ -59,17 +59,21 @@ def worker(backend: str, sizes: list[int], frames: int, repeats: int) -> dict:
     for size in sizes:
         for k in range(5):  # warm up: shaders, framebuffers of this size
             r.render(anim[k], size=size)
-        floor, changing, deform, normals, stock = [], [], [], [], []
-        for rep in range(repeats):
-            # floor: pyrender alone, the same scene and mesh, nothing changed between frames
-            t0 = time.perf_counter()
-            for _ in range(20):
-                r._renderer.render(r._scene, r._flags_rgb)
-            floor.append((time.perf_counter() - t0) / 20)
-            t0 = time.perf_counter()
-            for k in range(20):
-                r.render(anim[(rep * 20 + k) % len(anim)], size=size)
-            changing.append((time.perf_counter() - t0) / 20)
+        floor, changing, floor_cpu, changing_cpu, deform, normals, stock = [], [], [], [], [], [], []
+        # Interleaved frame by frame (floor, changing, floor, ...) so load from other processes hits both
+        # alike; CPU time (all of this process's threads, llvmpipe's included) is less disturbed still.
+        r._renderer.render(r._scene, r._flags_rgb)
+        for k in range(20 * repeats):
+            w0, c0 = time.perf_counter(), time.process_time()
+            r._renderer.render(r._scene, r._flags_rgb)  # floor: pyrender alone, same scene, mesh unchanged
+            r._last_values = None  # never skip the deform and upload, even if two states are equal
+            w1, c1 = time.perf_counter(), time.process_time()
+            r.render(anim[k % len(anim)], size=size)  # a new state: deform + normals + upload + render + read
+            w2, c2 = time.perf_counter(), time.process_time()
+            floor.append(w1 - w0)
+            changing.append(w2 - w1)
+            floor_cpu.append(c1 - c0)
+            changing_cpu.append(c2 - c1)
         # context: the same unchanged scene through pyrender's own PBR shaders
         own_cache = r._renderer._program_cache
         r._renderer._program_cache = R._StableProgramCache(face_shaders=False)
@@ -90,7 +94,9 @@ def worker(backend: str, sizes: list[int], frames: int, repeats: int) -> dict:
             deform.append(t1 - t0)
             normals.append(t2 - t1)
         f, c = statistics.median(floor), statistics.median(changing)
+        fc, cc = statistics.median(floor_cpu), statistics.median(changing_cpu)
         result["sizes"][str(size)] = {"floor_ms": 1e3 * f, "changing_ms": 1e3 * c, "ratio": c / f,
+                                      "floor_cpu_ms": 1e3 * fc, "changing_cpu_ms": 1e3 * cc, "ratio_cpu": cc / fc,
                                       "deform_ms": 1e3 * statistics.median(deform), "stock_pbr_floor_ms": 1e3 * statistics.median(stock),
                                       "normals_ms": 1e3 * statistics.median(normals)}
     # memory: a long changing animation at the first size
@@ -145,7 +151,8 @@ def main() -> None:
         print(f"== {backend}: {res['gl_renderer']}; face {res['vertices']} vertices, {res['faces']} triangles")
         for size, m in res["sizes"].items():
             print(f"  {size:>4} px  changing frame {m['changing_ms']:7.2f} ms  floor (pyrender, unchanged mesh) "
-                  f"{m['floor_ms']:7.2f} ms  ratio {m['ratio']:.3f}  [deform {m['deform_ms']:.2f} ms, "
+                  f"{m['floor_ms']:7.2f} ms  ratio {m['ratio']:.3f} (CPU time: {m['changing_cpu_ms']:.1f} / "
+                  f"{m['floor_cpu_ms']:.1f} ms = {m['ratio_cpu']:.3f})  [deform {m['deform_ms']:.2f} ms, "
                   f"normals {m['normals_ms']:.2f} ms]; pyrender's own PBR shaders, unchanged: {m['stock_pbr_floor_ms']:.2f} ms")
         mem = res["memory"]
         print(f"  memory over {mem['frames']} frames at {mem['size']} px: {mem['rss_after_50_mib']:.1f} MiB after 50 "
