@@ -1,10 +1,12 @@
 """Turn facial states into pictures: camera views, the light rig, one headless renderer per process.
 
 Both backends render into the same 4× multisampled framebuffer object (pyrender's offscreen path, which
-its own OSMesa wrapper skips), so EGL and OSMesa give byte-identical pixels. The face mesh is uploaded
-once; each frame rewrites its vertex buffer in place (positions and deterministic normals), so nothing
-is allocated on the GPU per frame. Presets (views, lights, material, size limits) live in
-``data/views.json``. Importing this module is cheap: pyrender and PyOpenGL load on the first render.
+its own OSMesa wrapper skips), so EGL and OSMesa give byte-identical pixels; lights bind in a fixed order
+and normals are summed in a fixed order, so the same input gives the same bytes run after run. The face
+mesh is uploaded once; each frame rewrites its vertex buffer in place, so nothing is allocated on the GPU
+per frame, and pyrender's shader cache is replaced by one that does not recompile every frame on OSMesa
+(the ~3 MiB-per-render leak). Presets (views, lights, material, size limits) live in ``data/views.json``,
+the face shaders in ``data/shaders/``. Importing this module is cheap: pyrender loads on the first render.
 """
 from __future__ import annotations
 
@@ -441,7 +443,7 @@ class Renderer:
             node = self._scene.add(pyrender.DirectionalLight(color=light["color"], intensity=float(light["intensity"])))
             self._light_nodes.append(node)
         self._frame_on = framing_vertices(model, neutral)
-        self._framing: dict[tuple[str, float], tuple[np.ndarray, float, float]] = {}
+        self._framing: dict[tuple, tuple[np.ndarray, float, float]] = {}
         self._last_values: np.ndarray | None = None
         self._closed = False
         # Upload the mesh once (pyrender adds it to the context on its first render).
