@@ -33,11 +33,11 @@ def mouth_line_y(model) -> float:
     return 0.5 * (float(model.fp("2.2")[1]) + float(model.fp("2.3")[1]))
 
 
-def lidness(model, radius: float = 0.009) -> np.ndarray:
-    """1 on the eyelids, fading to 0 within ``radius``: masks FAPs that must not drag a lid off its eyeball."""
-    key = f"lidness:{radius}"
+def lidness(model) -> np.ndarray:
+    """1 on the eyelids, fading to 0 within 9 mm: masks FAPs that must not drag a lid off its eyeball."""
+    key = "lidness"
     if key not in model._cache:
-        model._cache[key] = _near_region(model, ("upper_lid_l", "upper_lid_r", "lower_lid_l", "lower_lid_r"), radius)
+        model._cache[key] = _near_region(model, ("upper_lid_l", "upper_lid_r", "lower_lid_l", "lower_lid_r"), 0.009)
     return model._cache[key]
 
 
@@ -78,12 +78,12 @@ def region_mask(model, name: str) -> np.ndarray:
         m = (skin * not_lid + bag_lo) * lo
         m = np.where(member(reg, ("upper_lip", "mouth_upper")), 0.0, m)
     elif name in ("brows", "cheeks", "nose"):
-        m = skin * (1.0 - lidness(model, 0.004)) if name == "brows" else skin * not_lid
+        m = skin * not_lid
         if name == "brows":
             m = m * np.where(member(reg, ("upper_lip", "lower_lip", "chin")), 0.0, 1.0)
             if "3.1" in model.fp_positions:  # brows move the forehead and the upper lids' skin, not the cheeks
                 y_lid = float(model.fp("3.1")[1])
-                m = m * smootherstep(y_lid - 0.004, y_lid + 0.006, model.vertices[:, 1])
+                m = m * smootherstep(y_lid - 0.002, y_lid + 0.010, model.vertices[:, 1])
     elif name == "tongue":
         m = member(reg, ("tongue",)).astype(np.float64)
     elif name in ("ear_l", "ear_r"):
