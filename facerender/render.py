@@ -14,6 +14,7 @@ import atexit
 import difflib
 import json
 import re
+import sys
 import threading
 from dataclasses import dataclass
 from functools import lru_cache
@@ -627,3 +628,15 @@ def render(state: Any, size: int | str | tuple[int, int] = 512, view: str = "fro
 def renderer_signature(backend: str | None = None) -> dict[str, str]:
     """The process renderer's signature (see ``Renderer.signature``); creates the renderer if needed."""
     return get_renderer(backend).signature()
+
+
+class _CallableModule(type(sys.modules[__name__])):
+    """This module, callable: ``facerender.render(state, ...)`` renders, and ``facerender.render.Renderer``,
+    ``from facerender import render as m`` and ``from facerender.render import ...`` all keep working."""
+
+    def __call__(self, state: Any, size: int | str | tuple[int, int] = 512, view: str = "front",
+                 background: str = "white", backend: str | None = None) -> np.ndarray:
+        return render(state, size=size, view=view, background=background, backend=backend)
+
+
+sys.modules[__name__].__class__ = _CallableModule

@@ -311,3 +311,13 @@ def test_lights_bind_in_preset_order_not_set_order(egg):
     order = [n.light.intensity for n in egg._scene.light_nodes]
     assert order == [float(light["intensity"]) for light in R.presets()["lights"]]
     assert isinstance(egg._scene.light_nodes, list)
+
+
+def test_the_module_itself_is_callable_as_facerender_render():
+    import facerender
+
+    module = importlib.import_module("facerender.render")
+    state = np.zeros(faps.N_FAPS, np.int64)
+    assert np.array_equal(module(state, size=32), R.render(state, size=32))
+    assert facerender.render is module  # submodule attribute, callable, with Renderer etc. on it
+    assert facerender.render(state, size=32, view="profile-left").shape == (32, 32, 3)
