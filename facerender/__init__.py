@@ -21,6 +21,10 @@ def __getattr__(name):
         from . import language
 
         return getattr(language, name)
+    if name == "render":  # the module is callable: facerender.render(state, size=512, view="front")
+        import importlib
+
+        return importlib.import_module(".render", __name__)
     raise AttributeError(f"module 'facerender' has no attribute {name!r}")
 
 

@@ -50,3 +50,18 @@ def test_did_you_mean():
 def test_high_level_fap_has_no_state_index():
     with pytest.raises(FacerenderError, match="high-level"):
         faps.index("viseme")
+
+
+def test_top_level_api_is_lazy_and_complete():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, facerender as fr\n"
+        "assert 'facerender.algebra' not in sys.modules and 'pyrender' not in sys.modules\n"
+        "s = fr.FacialState.from_dict({'open_jaw': 300})\n"
+        "assert fr.amplify(s, 2).values[0] == 600\n"
+        "assert callable(fr.render) and hasattr(fr.render, 'Renderer')\n"
+        "assert fr.evaluate('2 * {open_jaw: 100}').values[0] == 200\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
