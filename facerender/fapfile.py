@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,6 +18,7 @@ import numpy as np
 
 from .errors import FacerenderError
 from .faps import N_FAPS
+from .imagefile import atomic_path
 
 MASK_COLUMNS = 68
 HIGH_LEVEL_FIELDS = {1: 4, 2: 6}  # standard sub-field counts of FAP 1 (viseme) and FAP 2 (expression)
@@ -236,12 +236,6 @@ def _parse_data(line, bits, source, high_level):
     return (int(frame_no), low_vals), hl
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
 def write_fap(path: str | os.PathLike, values, *, fps: float = 25.0, name: str | None = None, overwrite: bool = False) -> Path:
     """Write ``values`` ((N, 66) ints, FAP 3..68) as a standard .fap file (version 2.1, all low-level FAPs set).
 
@@ -264,19 +258,10 @@ def write_fap(path: str | os.PathLike, values, *, fps: float = 25.0, name: str |
         raise FapFileError(f"{path} exists; pass overwrite=True to replace it")
     label = (name or path.name).replace(" ", "_") or "facerender"
     mask_line = " ".join(["0", "0"] + ["1"] * N_FAPS)
-    rate = f"{fps:g}"
-    out = [f"2.1 {label} {rate} {arr.shape[0]}"]
+    out = [f"2.1 {label} {fps:g} {arr.shape[0]}"]
     for k, row in enumerate(arr):
         out.append(mask_line)
         out.append(" ".join([str(k)] + [str(int(v)) for v in row]))
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent or ".")
-    try:
-        with os.fdopen(fd, "w", newline="\n") as fh:
-            fh.write("\n".join(out) + "\n")
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; a user's file gets the usual mode
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_path(path, (path.suffix.lower() or ".fap",)) as tmp:
+        tmp.write_text("\n".join(out) + "\n", encoding="ascii", newline="\n")
     return path

@@ -38,6 +38,16 @@ def check_writable(path: Path, suffixes: tuple[str, ...]) -> None:
         raise ImageFileError(f"{path}: exists and is not writable")
 
 
+def _file_mode(target: Path) -> int:
+    """The mode of the file being replaced, or of a new file under the process umask."""
+    try:
+        return target.stat().st_mode & 0o7777
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike, suffixes: tuple[str, ...]) -> Iterator[Path]:
     """Yield a temporary path beside ``path`` (same suffix); on success it replaces ``path``, else it is removed."""
@@ -53,6 +63,7 @@ def atomic_path(path: str | os.PathLike, suffixes: tuple[str, ...]) -> Iterator[
         yield tmp
         with open(tmp, "rb+") as fh:  # data on disk before the rename makes it visible
             os.fsync(fh.fileno())
+        os.chmod(tmp, _file_mode(target))  # mkstemp makes 0600; outputs get the mode any new file would
         os.replace(tmp, target)
     except OSError as exc:
         raise ImageFileError(f"{target}: cannot write ({exc.strerror or exc})") from None

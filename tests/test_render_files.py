@@ -148,3 +148,19 @@ def test_labels_can_show_the_overlap_operator():
     assert omega != tofu
     img = np.full((30, 120, 3), 200, np.uint8)
     assert make_sheet([img], labels=["joy Ω anger"]).shape[0] > 30
+
+
+def test_outputs_get_the_usual_file_mode_not_mkstemps_0600(tmp_path):
+    import os
+
+    import numpy as np
+
+    from facerender.imagefile import write_png
+
+    out = write_png(tmp_path / "a.png", np.zeros((8, 8, 3), dtype=np.uint8))
+    umask = os.umask(0)
+    os.umask(umask)
+    assert out.stat().st_mode & 0o777 == 0o666 & ~umask
+    os.chmod(out, 0o640)
+    write_png(out, np.zeros((8, 8, 3), dtype=np.uint8))
+    assert out.stat().st_mode & 0o777 == 0o640  # replacing a file keeps its mode
