@@ -141,8 +141,8 @@ def _describe(dom: Domain, values: np.ndarray, what: str, row_offset: int | None
             more += f" in states {row_offset}..{row_offset + len(v) - 1}"
         more += ")"
     return (f"{where}: FAP {f.number} {f.name} = {value_text} is outside the {dom.name} domain "
-            f"[{int(dom.lo[i])}, {int(dom.hi[i])}]{uni}{more}; pass on_range='clip' to clamp it "
-            f"or on_range='allow' to keep it")
+            f"[{int(dom.lo[i])}, {int(dom.hi[i])}]{uni}{more}; pass on_range='clip' (--on-range clip) to clamp it "
+            f"or on_range='allow' (--on-range allow) to keep it")
 
 
 _FOLD = 8  # rows folded into one reduction row: a 528-wide inner loop instead of 66-wide is ~2.5x faster

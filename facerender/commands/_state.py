@@ -19,6 +19,42 @@ class StateInputError(FacerenderError, ValueError):
     """A bad ``--faps`` list, or no state given at all."""
 
 
+class SentenceCommand(click.Command):
+    """A command whose sentence arguments may start with "-", as the paper's ``-1.3 * (N Ω A[brows])`` does.
+
+    click would read such a token as a cluster of short options; here any token that starts with a
+    single "-" and is not one of the command's own options is kept as an argument (order preserved).
+    Misspelt long options (``--sise``) are still reported by click.
+    """
+
+    def parse_args(self, ctx: click.Context, args: list[str]) -> list[str]:
+        opts = {o for p in self.get_params(ctx) for o in (*p.opts, *p.secondary_opts)}
+        hidden: dict[str, str] = {}
+        marked: list[str] = []
+        for pos, arg in enumerate(args):
+            if arg == "--":
+                marked.extend(args[pos:])
+                break
+            is_sentence = (arg.startswith("-") and not arg.startswith("--") and len(arg) > 1
+                           and arg[:2] not in opts)
+            if is_sentence:
+                key = f"\x00sentence{len(hidden)}\x00"
+                hidden[key] = arg
+                arg = key
+            marked.append(arg)
+        rest = super().parse_args(ctx, marked)
+
+        def restore(value):
+            if isinstance(value, str):
+                return hidden.get(value, value)
+            if isinstance(value, (tuple, list)):
+                return type(value)(restore(v) for v in value)
+            return value
+
+        ctx.params = {k: restore(v) for k, v in ctx.params.items()}
+        return [restore(a) for a in rest]
+
+
 def parse_faps(text: str) -> dict[int, int]:
     """{FAP number: value} from "open_jaw=400, 5=120"; unknown names get a "did you mean" from the FAP table."""
     from .. import faps

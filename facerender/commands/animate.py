@@ -3,12 +3,12 @@ from __future__ import annotations
 
 import click
 
-from ._state import resolve_state, state_options
+from ._state import SentenceCommand, resolve_state, state_options
 
 FORMATS = (".gif", ".mp4", ".fap")
 
 
-@click.command("animate")
+@click.command("animate", cls=SentenceCommand)
 @click.argument("expr", required=False)
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
               help="Output file: .gif, .mp4 (H.264) or .fap (the FAP stream itself, not rendered).")

@@ -5,6 +5,8 @@ import json
 
 import click
 
+from ._state import SentenceCommand
+
 from ..language import DOMAINS, ON_RANGE
 
 
@@ -22,7 +24,7 @@ library_option = click.option(
     help="Extra definitions (.fr) or expressions (.csv) to load; may be given more than once.")
 
 
-@click.command("eval")
+@click.command("eval", cls=SentenceCommand)
 @click.argument("sentence")
 @click.option("--json", "as_json", is_flag=True, help="Print all 66 FAPs (3..68) as a JSON object by name.")
 @click.option("--domain", type=click.Choice(DOMAINS), default="standard", show_default=True,

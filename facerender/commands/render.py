@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import click
 
-from ._state import resolve_state, state_options
+from ._state import SentenceCommand, resolve_state, state_options
 
 VIEW_HELP = "front, three-quarter-left, three-quarter-right, profile-left or profile-right"
 
@@ -41,7 +41,7 @@ def _validate(size: str, view: str, background: str) -> None:
     parse_background(background)
 
 
-@click.command("render")
+@click.command("render", cls=SentenceCommand)
 @click.argument("expr", required=False)
 @_render_options
 @state_options
@@ -66,7 +66,7 @@ def render(expr, output, size, view, background, backend, faps_text, library_fil
     click.echo(f"wrote {output} ({image.shape[1]}x{image.shape[0]}, {get_renderer().backend})")
 
 
-@click.command("sheet")
+@click.command("sheet", cls=SentenceCommand)
 @click.argument("exprs", nargs=-1, metavar="EXPR...")
 @_render_options
 @click.option("--labels/--no-labels", default=True, show_default=True, help="Write each expression under its image.")
