@@ -125,11 +125,14 @@ def test_left_faps_stay_on_the_left(model):
             continue
         value = 20000 if f.kind == "rotation" else (-150 if f.name.startswith(("lower_t", "raise_b")) else 150)  # lips part
         out = deform(model, state(**{f.name: value}))
-        assert not _moved(model, out, 1e-9)[right].any(), f.name  # (the lip contact may pass on < 1 nm)
+        # a brow raise blends across the glabella between the inner brow points (4.1/4.2), not in 4 mm
+        other = model.vertices[:, 0] < -abs(model.fp("4.1")[0]) if "eyebrow" in f.name else right
+        assert not _moved(model, out, 1e-9)[other].any(), f.name  # (the lip contact may pass on < 1 nm)
         mirror = f.name.replace("_l_", "_r_").replace("_lm", "_rm")
         assert mirror != f.name
         out_r = deform(model, state(**{mirror: value}))
-        assert not _moved(model, out_r, 1e-9)[model.vertices[:, 0] > MIDLINE_BLEND].any(), mirror
+        other_r = model.vertices[:, 0] > (abs(model.fp("4.1")[0]) if "eyebrow" in f.name else MIDLINE_BLEND)
+        assert not _moved(model, out_r, 1e-9)[other_r].any(), mirror
 
 
 def test_open_jaw_drops_the_chin_exactly_and_carries_teeth_and_tongue_rigidly(model):
@@ -283,7 +286,7 @@ def test_combined_states_stay_clean(model):
 
 # Known weakness (see docs/face.md): the library's Greta-derived profiles fold skin on this face where they
 # push the cheeks and brows a centimetre or more. Strict xfail, so a fix shows up as XPASS.
-_FOLDS = {("joy", 1), ("sadness", 1), ("anger", 1), ("fear", 1), ("disgust", 1)} | {(n, 2) for n in (
+_FOLDS = {("joy", 1), ("anger", 1), ("fear", 1), ("disgust", 1)} | {(n, 2) for n in (
     "joy", "sadness", "anger", "fear", "disgust", "surprise")}
 
 

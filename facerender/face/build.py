@@ -147,7 +147,7 @@ def build() -> BuiltFace:
     # --- regions of the skin
     nose_fp = raised_cosine(x / interp_smooth(y, rec["nose"]["width"])) * (
         interp_smooth(y, rec["nose"]["profile"]) > 0.002) * (z > 0.05)
-    lid = skin.eye_weight >= 0.5
+    lid = skin.eye_weight >= 0.85
     lid_upper = skin.beta > skin.lats[skin.knots["row_eye"]]
     lid_upper |= (skin.beta == skin.lats[skin.knots["row_eye"]]) & (skin.side >= 0)
     upper_side = np.where(skin.side != 0, skin.side > 0, y >= y_m)

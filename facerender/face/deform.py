@@ -25,7 +25,7 @@ import numpy as np
 from .. import faps
 from ..errors import FacerenderError
 from .shapes import raised_cosine
-from .weights import head_weight, jaw_weight, region_mask, side_weight
+from .weights import brow_fields, head_weight, jaw_weight, region_mask, side_weight
 
 N = faps.N_FAPS
 I = {f.name: f.index for f in faps.low_level()}
@@ -47,10 +47,11 @@ def falloff_table() -> tuple[dict, ...]:
 
 
 @lru_cache(maxsize=1)
-def partition_sets() -> tuple[tuple[int, ...], ...]:
-    """Sets of FAPs (``data/face/partitions.csv``) whose fields share their region as a partition of unity."""
+def partition_sets() -> tuple[tuple[tuple[int, ...], str], ...]:
+    """Sets of FAPs (``data/face/partitions.csv``) whose fields share their region as a partition of unity,
+    with how they share it: ``nearest`` (inverse-square distance to the points) or ``band`` (the brows)."""
     with resources.files("facerender.data").joinpath("face/partitions.csv").open(newline="") as fh:
-        return tuple(tuple(int(x) for x in r["faps"].split(";")) for r in csv.DictReader(fh))
+        return tuple((tuple(int(x) for x in r["faps"].split(";")), r["kind"]) for r in csv.DictReader(fh))
 
 
 def _elongated_distance(delta: np.ndarray, direction, along: float) -> np.ndarray:
@@ -125,9 +126,13 @@ class Deformer:
                     w = np.where(model.region == model.region_names.index(rigid), 1.0, w)
             fields[f.number] = w
             shares[f.number] = share
-        for members in partition_sets():
+        for members, kind in partition_sets():
             present = [k for k in members if k in fields]
             if len(present) < 2:
+                continue
+            if kind == "band":
+                fields.update(brow_fields(model, {k: (faps.get(k).side, model.fp(faps.get(k).feature_point))
+                                                  for k in present}))
                 continue
             union = 1.0 - np.prod([1.0 - np.clip(fields[k], 0.0, 1.0) for k in present], axis=0)  # soft union
             inv = []

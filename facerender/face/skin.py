@@ -226,7 +226,9 @@ def build_skin(recipe: dict) -> Skin:
     lam_knots = [lam_corner, lam_mid, lam_peak, float(l_in), float(l_out), float(l_ap)]
     half = _axis(recipe["grid"]["lon_spacing_deg"], lam_knots, 0.0, math.pi)
     lons = np.concatenate([-half[:0:-1], half[:-1]])  # symmetric, -pi .. pi (pi excluded, wraps)
-    lats = _axis(recipe["grid"]["lat_spacing_deg"], [0.0, beta_eye], -math.pi / 2, math.pi / 2)
+    # extra latitude knots (the brows) keep a fine stretch of the spacing table from being averaged away
+    lat_knots = [0.0, beta_eye] + [math.radians(k) for k in recipe["grid"].get("lat_knots_deg", [])]
+    lats = _axis(recipe["grid"]["lat_spacing_deg"], lat_knots, -math.pi / 2, math.pi / 2)
     n_rows, n_cols = len(lats), len(lons)
 
     def col_of(a):

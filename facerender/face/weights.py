@@ -33,11 +33,11 @@ def mouth_line_y(model) -> float:
     return 0.5 * (float(model.fp("2.2")[1]) + float(model.fp("2.3")[1]))
 
 
-def lidness(model) -> np.ndarray:
-    """1 on the eyelids, fading to 0 within 9 mm: masks FAPs that must not drag a lid off its eyeball."""
-    key = "lidness"
+def lidness(model, radius: float = 0.009) -> np.ndarray:
+    """1 on the eyelids, fading to 0 within ``radius``: masks FAPs that must not drag a lid off its eyeball."""
+    key = f"lidness:{radius}"
     if key not in model._cache:
-        model._cache[key] = _near_region(model, ("upper_lid_l", "upper_lid_r", "lower_lid_l", "lower_lid_r"), 0.009)
+        model._cache[key] = _near_region(model, ("upper_lid_l", "upper_lid_r", "lower_lid_l", "lower_lid_r"), radius)
     return model._cache[key]
 
 
@@ -78,12 +78,12 @@ def region_mask(model, name: str) -> np.ndarray:
         m = (skin * not_lid + bag_lo) * lo
         m = np.where(member(reg, ("upper_lip", "mouth_upper")), 0.0, m)
     elif name in ("brows", "cheeks", "nose"):
-        m = skin * not_lid
+        m = skin * (1.0 - lidness(model, 0.004)) if name == "brows" else skin * not_lid
         if name == "brows":
             m = m * np.where(member(reg, ("upper_lip", "lower_lip", "chin")), 0.0, 1.0)
             if "3.1" in model.fp_positions:  # brows move the forehead and the upper lids' skin, not the cheeks
                 y_lid = float(model.fp("3.1")[1])
-                m = m * smootherstep(y_lid - 0.002, y_lid + 0.010, model.vertices[:, 1])
+                m = m * smootherstep(y_lid - 0.004, y_lid + 0.006, model.vertices[:, 1])
     elif name == "tongue":
         m = member(reg, ("tongue",)).astype(np.float64)
     elif name in ("ear_l", "ear_r"):
@@ -175,3 +175,66 @@ def head_weight(model) -> np.ndarray:
         neck_or_skin = member(model.region, ("neck", "jaw_l", "jaw_r", "chin", "scalp"))
         model._cache[key] = np.where(neck_or_skin, w, 1.0)
     return model._cache[key]
+
+
+def brow_band(model, radius: float = 0.030, along: float = 2.0, margin: float = 0.004) -> np.ndarray:
+    """How much of a brow raise each vertex takes: 1 on the brows plus ``margin`` (so the painted band,
+    soft edge included, moves as one piece), then a raised-cosine fall over ``radius`` sideways and
+    ``along × radius`` up and down, so the forehead takes the raise gently instead of crumpling."""
+    from scipy.spatial import cKDTree
+
+    key = f"brow_band:{radius}:{along}:{margin}"
+    if key in model._cache:
+        return model._cache[key]
+    sel = member(model.region, ("brow_l", "brow_r"))
+    out = sel.astype(np.float64)
+    if sel.any():
+        scaled = model.vertices * np.array([1.0, 1.0 / along, 1.0])
+        d, _ = cKDTree(scaled[sel]).query(scaled[~sel], distance_upper_bound=radius + margin)
+        rho = np.where(np.isfinite(d), np.maximum(d - margin, 0.0) / radius, 1.0)
+        out[~sel] = raised_cosine(rho)
+    model._cache[key] = out
+    return out
+
+
+def along_partition(s: np.ndarray, nodes: list[float]) -> list[np.ndarray]:
+    """A partition of unity along one coordinate: weight k is 1 at node k, blends to its neighbours with
+    smootherstep (flat at every node, C2 between), and stays 1 beyond the first and last node."""
+    order = np.argsort(nodes)
+    xs = [nodes[i] for i in order]
+    hs = [np.zeros_like(s) for _ in xs]
+    hs[0] = np.where(s <= xs[0], 1.0, 0.0)
+    hs[-1] = hs[-1] + np.where(s >= xs[-1], 1.0, 0.0)
+    for j in range(len(xs) - 1):
+        inside = (s > xs[j]) & (s < xs[j + 1])
+        t = smootherstep(xs[j], xs[j + 1], s)
+        hs[j] = hs[j] + np.where(inside, 1.0 - t, 0.0)
+        hs[j + 1] = hs[j + 1] + np.where(inside, t, 0.0)
+    out = [None] * len(xs)
+    for j, i in enumerate(order):
+        out[i] = hs[j]
+    return out
+
+
+def brow_fields(model, fap_points: dict[int, tuple[str, np.ndarray]]) -> dict[int, np.ndarray]:
+    """Fields of the vertical brow FAPs as one smooth band per brow.
+
+    ``fap_points`` maps FAP number -> (side, feature point). Each field is the brow mask times the brow
+    band (``brow_band``) times a partition of unity along the brow (``along_partition`` over the points'
+    |x|), times a blend across the midline as wide as the inner brow points are apart: equal values on
+    all points lift the whole band by that value, with no ridges between the points.
+    """
+    x = model.vertices[:, 0]
+    base = region_mask(model, "brows") * brow_band(model)
+    out = {}
+    for side in ("left", "right"):
+        ks = [k for k, (sd, _) in fap_points.items() if sd == side]
+        if not ks:
+            continue
+        s = x if side == "left" else -x
+        nodes = [abs(float(fap_points[k][1][0])) for k in ks]
+        inner = max(min(nodes), 1e-3)
+        across = smootherstep(-inner, inner, s)
+        for k, h in zip(ks, along_partition(s, nodes)):
+            out[k] = base * h * across
+    return out
