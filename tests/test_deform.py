@@ -286,7 +286,7 @@ def test_combined_states_stay_clean(model):
 
 # Known weakness (see docs/face.md): the library's Greta-derived profiles fold skin on this face where they
 # push the cheeks and brows a centimetre or more. Strict xfail, so a fix shows up as XPASS.
-_FOLDS = {("joy", 1), ("anger", 1), ("fear", 1), ("disgust", 1)} | {(n, 2) for n in (
+_FOLDS = {("joy", 1), ("anger", 1), ("disgust", 1)} | {(n, 2) for n in (
     "joy", "sadness", "anger", "fear", "disgust", "surprise")}
 
 

@@ -100,14 +100,15 @@ def side_weight(model, side: str, towards_midline_from: float | None = None) -> 
     """1 on the FAP's own side of the face, 0 on the other, a narrow blend across the midline.
 
     A FAP that pushes skin towards the midline (``towards_midline_from`` = |x| of its feature point)
-    fades out gradually from its point to the midline instead, so the skin it pushes is not crushed there.
+    fades out gradually from its point to just across the midline instead (C1, the gentlest slope the
+    4 mm midline blend allows), so the skin it pushes is compressed, not crushed into a fold there.
     """
     x = model.vertices[:, 0]
     if side not in ("left", "right"):
         return np.ones(len(x))
     s = x if side == "left" else -x
     if towards_midline_from:
-        return smootherstep(0.0, 0.9 * towards_midline_from, s)
+        return smoothstep(-MIDLINE_BLEND, towards_midline_from, s)
     return smoothstep(-MIDLINE_BLEND, MIDLINE_BLEND, s)
 
 
