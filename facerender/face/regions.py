@@ -58,7 +58,7 @@ def classify_skin(p: np.ndarray, *, y_mouth: float, mouth_corner_x: float, upper
     reg[lips & upper_side] = ID["upper_lip"]
     reg[lips & ~upper_side] = ID["lower_lip"]
     reg[(nose_w > 0.3) & (y > y_mouth + 0.017)] = ID["nose"]
-    brow = (brow_w > 0.5) & ~lid
+    brow = front & (brow_w > 0.5) & ~lid  # the brow footprint is frontal: not the same (x, y) at the back
     reg[brow & left] = ID["brow_l"]
     reg[brow & ~left] = ID["brow_r"]
     reg[lid & lid_upper & left] = ID["upper_lid_l"]
