@@ -83,7 +83,7 @@ def region_mask(model, name: str) -> np.ndarray:
             m = m * np.where(member(reg, ("upper_lip", "lower_lip", "chin")), 0.0, 1.0)
             if "3.1" in model.fp_positions:  # brows move the forehead and the upper lids' skin, not the cheeks
                 y_lid = float(model.fp("3.1")[1])
-                m = m * smootherstep(y_lid - 0.004, y_lid + 0.006, model.vertices[:, 1])
+                m = m * smootherstep(y_lid - 0.006, y_lid + 0.010, model.vertices[:, 1])
     elif name == "tongue":
         m = member(reg, ("tongue",)).astype(np.float64)
     elif name in ("ear_l", "ear_r"):
