@@ -57,7 +57,7 @@ def cli() -> None:
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the command, turning the project's own errors into one line and exit code 1."""
     try:
-        cli.main(args=argv, prog_name="facerender", standalone_mode=False)
+        rc = cli.main(args=argv, prog_name="facerender", standalone_mode=False)
     except click.exceptions.Abort:
         click.echo("Aborted.", err=True)
         return 130
@@ -69,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     except click.exceptions.Exit as exc:
         return exc.exit_code
-    return 0
+    return rc if isinstance(rc, int) else 0  # a command's ctx.exit(n) comes back as its return value
 
 
 if __name__ == "__main__":

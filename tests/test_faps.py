@@ -65,3 +65,18 @@ def test_top_level_api_is_lazy_and_complete():
         "assert fr.evaluate('2 * {open_jaw: 100}').values[0] == 200\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_cli_passes_on_a_commands_exit_code(monkeypatch):
+    import click
+
+    from facerender import cli
+
+    @click.command()
+    @click.pass_context
+    def failing(ctx):
+        ctx.exit(3)
+
+    monkeypatch.setitem(cli.COMMANDS, "failing", ("tests.none", "x", "test"))
+    monkeypatch.setattr(cli.LazyGroup, "get_command", lambda self, ctx, name: failing if name == "failing" else None)
+    assert cli.main(["failing"]) == 3
