@@ -86,11 +86,12 @@ def envelope(apex, onset: float, hold: float, offset: float, fps: float = 25.0, 
             raise AnimationError(f"{label} must be a duration in seconds >= 0, not {d!r}")
     base = np.zeros(N_FAPS) if start is None else _values_of(start, "start")
     peak = _values_of(apex, "apex")
-    times, states = [0.0], [base]
+    # A zero onset starts at the apex; a zero hold and offset end there.
+    times, states = [0.0], [base if onset > 0 else peak]
     for d, s in ((onset, peak), (hold, peak), (offset, base)):
         if d > 0:
             times.append(times[-1] + d)
             states.append(s)
     if len(times) == 1:
-        return np.rint(base)[None, :].astype(np.int64)
+        return np.rint(states[0])[None, :].astype(np.int64)
     return keyframes(times, states, fps=fps, easing=easing)

@@ -54,8 +54,16 @@ def cli() -> None:
     """
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Warnings at the command line as one line, without Python source locations."""
+    click.echo(f"facerender: warning: {message}", err=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the command, turning the project's own errors into one line and exit code 1."""
+    import warnings
+
+    warnings.showwarning = _show_warning
     try:
         rc = cli.main(args=argv, prog_name="facerender", standalone_mode=False)
     except click.exceptions.Abort:

@@ -232,7 +232,13 @@ def _parse_data(line, bits, source, high_level):
         hl[f] = [int(round(x)) for x in rest[pos : pos + width]]
         pos += width
     # A short line fills the first set FAPs only; the caller leaves the rest unchanged.
-    low_vals = np.rint(np.array(rest[pos : pos + n_low], dtype=np.float64)).astype(np.int64)
+    raw = np.array(rest[pos : pos + n_low], dtype=np.float64)
+    too_big = np.flatnonzero(np.abs(raw) >= 2**31)
+    if too_big.size:
+        k = int(too_big[0])
+        col = cols[1 + pos + k]
+        raise FapFileError(f"{source}:{no}:{col}: value {tokens[1 + pos + k]} is far outside any FAP range")
+    low_vals = np.rint(raw).astype(np.int64)
     return (int(frame_no), low_vals), hl
 
 

@@ -18,6 +18,7 @@ import json
 import os
 import re
 from dataclasses import asdict, dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, Iterator, Mapping
 
@@ -294,10 +295,15 @@ def write_png(path: str | os.PathLike, image: np.ndarray) -> None:
     from PIL import Image
 
     p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
     tmp = p.with_name(p.name + ".tmp")
-    Image.fromarray(check_image(image)).save(tmp, format="PNG", optimize=False, compress_level=9)
-    os.replace(tmp, p)
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        Image.fromarray(check_image(image)).save(tmp, format="PNG", optimize=False, compress_level=9)
+        os.replace(tmp, p)
+    except OSError as exc:
+        if tmp.parent.is_dir():
+            tmp.unlink(missing_ok=True)
+        raise GoldenFileError(f"{p}: cannot write ({exc.strerror or exc})") from None
 
 
 # -------------------------------------------------------------------------------------------- the store
@@ -567,6 +573,7 @@ def current_signature() -> dict[str, Any]:
     return dict(renderer_signature())
 
 
+@lru_cache(maxsize=1)  # the default model does not change within a process
 def current_model_hash() -> str:
     """SHA-256 over the default face model's data: vertices, faces, colours, regions and FAPU.
 

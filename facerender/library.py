@@ -217,8 +217,9 @@ class Library:
                 _check_name(name)
                 values = parse_literal(row["faps"] or "", source=f"{source}, line {line}, column faps")
                 state = FacialState.from_dict(values)
-            except LanguageError as exc:
-                raise LanguageError(f"{source}, line {line}: {exc}") from None
+            except LanguageError as exc:  # parse_literal already names the file and line
+                msg = str(exc)
+                raise LanguageError(msg if msg.startswith(source) else f"{source}, line {line}: {msg}") from None
             except FacerenderError as exc:
                 raise LanguageError(f"{source}, line {line} ({name}): {exc}") from None
             entry = Expression(name, state, (row["description"] or "").strip(), (row["source"] or "").strip(),

@@ -70,3 +70,12 @@ def test_envelope_onset_hold_offset():
 def test_bad_input_raises_project_error(call, message):
     with pytest.raises(AnimationError, match=message):
         call()
+
+
+def test_zero_onset_starts_at_the_apex_and_zero_durations_show_it():
+    apex = state(open_jaw=300)
+    s = envelope(apex, onset=0, hold=0.2, offset=0, fps=10)
+    assert np.all(s[:, JAW] == 300)
+    assert envelope(apex, onset=0, hold=0, offset=0)[0, JAW] == 300
+    down = envelope(apex, onset=0, hold=0, offset=0.4, fps=10)[:, JAW]
+    assert down[0] == 300 and down[-1] == 0

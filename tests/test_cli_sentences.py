@@ -19,10 +19,19 @@ def test_options_after_and_before_a_negative_sentence(capsys):
     assert json.loads(capsys.readouterr().out)["stretch_l_cornerlip"] == -evaluate("smile").to_dict()["stretch_l_cornerlip"]
 
 
-def test_sheet_keeps_the_order_of_mixed_sentences(tmp_path, capsys):
-    out = tmp_path / "s.png"
-    assert main(["sheet", "joy", "-1 * smile", "smile", "-o", str(out), "--size", "32"]) == 0
-    assert "3 images" in capsys.readouterr().out
+def test_sheet_keeps_the_order_of_mixed_sentences():
+    from facerender.commands.render import sheet
+
+    ctx = sheet.make_context("sheet", ["joy", "-1 * smile", "-o", "s.png", "smile", "-open_smile", "--size", "32"])
+    assert ctx.params["exprs"] == ("joy", "-1 * smile", "smile", "-open_smile")
+    assert ctx.params["output"] == "s.png" and ctx.params["size"] == "32"
+
+
+def test_sentences_starting_like_short_options_stay_sentences(tmp_path, capsys):
+    words = tmp_path / "u.fr"
+    words.write_text("happy(E) = 2 * E\n")
+    assert main(["eval", "--library", str(words), "-happy({open_jaw: 0, raise_l_cornerlip: 10})"]) == 0
+    assert "raise_l_cornerlip" in capsys.readouterr().out
 
 
 def test_misspelt_long_options_are_still_reported(capsys):

@@ -35,8 +35,9 @@ class SentenceCommand(click.Command):
             if arg == "--":
                 marked.extend(args[pos:])
                 break
+            # Only an exact option ("-o", not "-open_smile") is an option here: no "-ovalue" grouping.
             is_sentence = (arg.startswith("-") and not arg.startswith("--") and len(arg) > 1
-                           and arg[:2] not in opts)
+                           and arg not in opts)
             if is_sentence:
                 key = f"\x00sentence{len(hidden)}\x00"
                 hidden[key] = arg
@@ -76,6 +77,8 @@ def parse_faps(text: str) -> dict[int, int]:
             val = int(value.strip())
         except ValueError:
             raise StateInputError(f"--faps item {pos} {item!r}: value {value.strip()!r} is not an integer") from None
+        if abs(val) >= 2**31:
+            raise StateInputError(f"--faps item {pos} {item!r}: value is far outside any FAP range")
         if number in result:
             raise StateInputError(f"--faps item {pos}: FAP {number} ({faps.get(number).name}) is given twice")
         result[number] = val

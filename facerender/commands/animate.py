@@ -60,6 +60,8 @@ def animate(expr, output, fap_file, onset, hold, offset, fps, easing, unset, siz
     if fap_file:
         stream = read_fap(fap_file, unset=unset)
         values, rate = stream.values, fps or stream.fps
+        if not 1 <= rate <= 120:
+            raise FacerenderError(f"{fap_file}: frame rate {rate:g} is outside 1..120 fps; give --fps to play it")
     else:
         state = resolve_state(expr, faps_text, library_files, domain, on_range)
         rate = fps or 25.0
@@ -73,7 +75,9 @@ def animate(expr, output, fap_file, onset, hold, offset, fps, easing, unset, siz
     from .. import render as rendering
     from ..imagefile import check_writable, write_gif, write_mp4
 
-    rendering.parse_size(size)
+    width, height = rendering.parse_size(size)
+    if suffix == ".mp4" and (width % 2 or height % 2):
+        raise click.BadParameter(f"MP4 (yuv420p) needs an even width and height, not {width}x{height}", param_hint="--size")
     rendering.get_view(view)
     rgb, transparent = rendering.parse_background(background)
     if transparent:

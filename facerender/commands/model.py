@@ -122,8 +122,10 @@ def export(out, faps_text, force, mesh, fp_file) -> None:
         data = tm.export(file_type=fmt)
         if isinstance(data, str):
             data = data.encode()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_bytes(data)
+    from ..imagefile import atomic_path
+
+    with atomic_path(path, (".obj", ".glb", ".ply")) as tmp:
+        tmp.write_bytes(data)
     click.echo(f"wrote {out} ({len(verts)} vertices, {len(m.faces)} faces)")
 
 
@@ -145,5 +147,8 @@ def build(out_dir, force, check) -> None:
             click.echo(f"{d}: up to date")
             return
         raise ModelCommandError(f"{d}: model files differ from a fresh build; run facerender model build --force")
-    mesh, meta = m.save(d, overwrite=force)
+    try:
+        mesh, meta = m.save(d, overwrite=force)
+    except OSError as exc:
+        raise ModelCommandError(f"{d}: cannot write the model files ({exc.strerror or exc})") from None
     click.echo(f"wrote {mesh} and {meta} ({m.n_vertices} vertices, {len(m.faces)} faces)")
