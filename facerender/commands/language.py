@@ -5,18 +5,8 @@ import json
 
 import click
 
-from ._state import SentenceCommand
-
 from ..language import DOMAINS, ON_RANGE
-
-
-def _library(paths: tuple[str, ...]):
-    from ..library import default_library
-
-    lib = default_library()
-    for p in paths:
-        lib.load(p)
-    return lib
+from ._state import SentenceCommand, load_library as _library
 
 
 library_option = click.option(
