@@ -76,7 +76,8 @@ def worker(backend: str, sizes: list[int], frames: int, repeats: int, details: l
     anim = states(max(frames, 200))
     # the floor's proxy: a third render mesh in the same scene, same material, shaders, lights and MSAA
     keep, tri = proxy_faces(r.model)
-    proxy = R._GLMesh(pyrender, "proxy", keep, tri, r._neutral, r._colours, r._material)
+    proxy = R._GLMesh(pyrender, "proxy", keep, tri, r._neutral, r._colours, r._material,
+                     rest=r._rest, lines=r._lines)
     proxy.mesh.is_visible = False
     r._scene.add(proxy.mesh)
     r._renderer._update_context(r._scene, r._flags_rgb)
