@@ -251,3 +251,20 @@ def test_manifests_use_the_library_coercer_not_the_command_line_layer(tmp_path):
     r = subprocess.run([sys.executable, "-c", code, str(m)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout) == [1, 0, []]
+
+
+def test_rerender_redoes_every_row_and_the_old_force_spelling_warns(done, tmp_path, capsys):
+    import shutil
+
+    m, out, _ = done
+    folder = tmp_path / "out"
+    shutil.copytree(out, folder)
+    assert main(["batch", str(m), "-o", str(folder), "--no-progress", "--workers", "1"]) == 0
+    assert "0 written, 4 already done" in capsys.readouterr().out
+    assert main(["batch", str(m), "-o", str(folder), "--no-progress", "--workers", "1", "--rerender"]) == 0
+    assert "4 written, 0 already done" in capsys.readouterr().out
+    assert main(["batch", str(m), "-o", str(folder), "--no-progress", "--workers", "1", "--force"]) == 0
+    captured = capsys.readouterr()
+    assert "4 written" in captured.out and "--rerender" in captured.err
+    for row in ROWS:  # re-rendered rows are the same bytes
+        assert np.array_equal(pixels(folder / f"{row['name']}.png"), pixels(out / f"{row['name']}.png"))

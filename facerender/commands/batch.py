@@ -50,13 +50,15 @@ def batch() -> None:
 @click.option("--backend", type=click.Choice(["egl", "osmesa"]), default=None, help="Headless OpenGL backend.")
 @click.option("--strict", is_flag=True, help="Render nothing if any row is bad (and stop at a render error).")
 @click.option("--overwrite", is_flag=True, help="Replace images in the folder that this batch did not write.")
-@click.option("--force", is_flag=True, help="Render every row again, even those already done.")
+@click.option("--rerender", is_flag=True, help="Render every row again, even those already done.")
+@click.option("--force", "force_alias", is_flag=True, hidden=True,
+              help="Old name of --rerender (elsewhere --force means --overwrite, so it is deprecated here).")
 @click.option("--progress/--no-progress", default=True, show_default=True, help="Show a progress bar.")
 @click.option("--model", "model_spec", default=None, metavar="NAME|DIR",
               help="Face model of the rows without a model column: a shipped identity's name (facerender model "
                    "list) or a model folder; default: the default face.")
-def run(manifest, folder, workers, lp_threads, scheduler, backend, strict, overwrite, force, progress,
-        model_spec=None) -> None:
+def run(manifest, folder, workers, lp_threads, scheduler, backend, strict, overwrite, rerender, force_alias,
+        progress, model_spec=None) -> None:
     """Render every row of MANIFEST into the folder; rows already done are skipped (resumable).
 
     \b
@@ -68,6 +70,10 @@ def run(manifest, folder, workers, lp_threads, scheduler, backend, strict, overw
 
     if scheduler and workers:
         raise click.UsageError("--workers is for local runs; a Dask cluster has its own workers")
+    if force_alias:
+        click.echo("facerender: warning: `batch run --force` is now --rerender (on every other command --force is "
+                   "the old name of --overwrite)", err=True)
+    force = rerender or force_alias
     result = run_batch(manifest, folder, workers=workers, lp_threads=lp_threads, backend=backend,
                        scheduler=scheduler, strict=strict, overwrite=overwrite, force=force, progress=progress,
                        model=model_spec)
