@@ -303,8 +303,10 @@ def context_inherited() -> int | None:
 # pyrender's package imports these at its top level, yet an offscreen render never touches them: trimesh's
 # package (with scipy.spatial, scipy.optimize and networkx's graph algorithms behind it, ~0.6 s of a cold
 # start; pyrender only needs trimesh.transformations, a plain numpy module, and the rest in Mesh.from_trimesh
-# and Scene.bounds) and the interactive viewer (pyglet's windowing, ~0.1 s). They wait until first used.
-DEFERRED_PACKAGES = ("trimesh",)
+# and Scene.bounds), freetype (only pyrender's text overlay makes a font, ~10 ms) and the interactive viewer
+# (pyglet's windowing, ~0.1 s). They wait until first used. networkx (~0.1 s) is kept out differently: its
+# one user, pyrender's Scene, gets the small transform tree below (SCENE_GRAPH_NAMES is what it may call).
+DEFERRED_PACKAGES = ("trimesh", "freetype")
 _defer_lock = threading.RLock()
 
 
@@ -361,8 +363,122 @@ def _load_viewer():
         return real
 
 
+# The names pyrender.scene may use from networkx (``nx.DiGraph``, ``nx.shortest_path``) and from its graph
+# (``self._digraph.add_node`` ...); tests/test_lazy_imports.py reads pyrender/scene.py and fails if a newer
+# pyrender uses anything else, so the tree below never meets a call it does not know.
+SCENE_GRAPH_NAMES = {"nx": ("DiGraph", "shortest_path"),
+                     "graph": ("add_node", "add_edge", "neighbors", "remove_node")}
+
+
+def _real_networkx() -> types.ModuleType:
+    """networkx itself, imported now if needed (only a scene-graph error or an unknown name needs it)."""
+    with _defer_lock:
+        if isinstance(sys.modules.get("networkx"), _NetworkxStandIn):
+            return _load_deferred("networkx")
+        return importlib.import_module("networkx")
+
+
+class _SceneTree:
+    """pyrender's transform tree: one edge from each node to its parent, ``'world'`` at the root, which
+    pyrender keeps in a ``networkx.DiGraph``; here a dict child -> parent with the four operations pyrender.scene
+    performs on it, so rendering never imports networkx. Misuse raises what networkx raises (it is then imported)."""
+
+    def __init__(self) -> None:
+        self._parent: dict = {}  # node -> its parent (the one successor), or None for a root
+
+    def add_node(self, node) -> None:
+        self._parent.setdefault(node, None)
+
+    def add_edge(self, node, parent) -> None:
+        if self._parent.get(node) not in (None, parent):  # a second successor: beyond a tree, use networkx's
+            raise NotImplementedError("a pyrender scene node has one parent")
+        self.add_node(parent)
+        self._parent[node] = parent
+
+    def __contains__(self, node) -> bool:
+        return node in self._parent
+
+    def neighbors(self, node):
+        if node not in self._parent:
+            raise _real_networkx().NetworkXError(f"The node {node} is not in the digraph.")
+        parent = self._parent[node]
+        return iter(() if parent is None else (parent,))
+
+    def remove_node(self, node) -> None:
+        if node not in self._parent:
+            raise _real_networkx().NetworkXError(f"The node {node} is not in the digraph.")
+        del self._parent[node]
+        for child, parent in self._parent.items():  # edges into it go too, as in networkx
+            if parent == node:
+                self._parent[child] = None
+
+    def path(self, source, target) -> list:
+        """The path from ``source`` up to ``target`` (networkx's shortest path in a tree)."""
+        if source not in self._parent or target not in self._parent:
+            nx = _real_networkx()
+            graph = nx.DiGraph()
+            graph.add_nodes_from(self._parent)
+            graph.add_edges_from((c, p) for c, p in self._parent.items() if p is not None)
+            return nx.shortest_path(graph, source, target)  # raises NodeNotFound as it would have
+        path, node = [source], source
+        while node != target:
+            node = self._parent[node]
+            if node is None or len(path) > len(self._parent):
+                raise _real_networkx().NetworkXNoPath(f"No path between {source} and {target}.")
+            path.append(node)
+        return path
+
+
+class _SceneGraphs(types.ModuleType):
+    """What ``nx`` means inside pyrender.scene once facerender imported it: the tree above, and networkx
+    itself (imported then) for any other name."""
+
+    DiGraph = _SceneTree
+
+    def __init__(self) -> None:
+        super().__init__("facerender.backends.scene_graphs", "networkx as pyrender.scene sees it (facerender.backends)")
+
+    @staticmethod
+    def shortest_path(G, source=None, target=None, *args, **kwargs):
+        if isinstance(G, _SceneTree) and source is not None and target is not None and not args and not kwargs:
+            return G.path(source, target)
+        return _real_networkx().shortest_path(G, source, target, *args, **kwargs)
+
+    def __getattr__(self, attr: str):
+        if attr.startswith("__"):  # module machinery (repr, pickling) is not a networkx name
+            raise AttributeError(attr)
+        return getattr(_real_networkx(), attr)
+
+
+class _NetworkxStandIn(_DeferredModule):
+    """networkx in ``sys.modules`` only while pyrender imports (so pyrender.scene's ``import networkx as nx``
+    costs nothing); removed right after, when pyrender.scene's ``nx`` becomes ``_SceneGraphs``."""
+
+
+def _place_networkx_stand_in() -> _NetworkxStandIn | None:
+    if "networkx" in sys.modules:
+        return None
+    spec = importlib.util.find_spec("networkx")
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    stand_in = _NetworkxStandIn(spec)
+    sys.modules["networkx"] = stand_in
+    return stand_in
+
+
+def _withdraw_networkx_stand_in(stand_in: _NetworkxStandIn | None) -> None:
+    if stand_in is None:
+        return
+    if sys.modules.get("networkx") is stand_in:
+        del sys.modules["networkx"]  # nothing else saw it: a later ``import networkx`` is the real one
+    scene = sys.modules.get("pyrender.scene")
+    if scene is not None and getattr(scene, "nx", None) is stand_in:
+        scene.nx = _SceneGraphs()
+
+
 def import_pyrender():
-    """``import pyrender``, with trimesh and the interactive viewer put off until something uses them.
+    """``import pyrender``, with trimesh, freetype and the interactive viewer put off until something uses
+    them, and its scene graph kept without networkx.
 
     Only modules not imported yet are deferred. If this pyrender does not import the way the stand-ins
     expect (a newer release), the stand-ins are withdrawn and pyrender is imported plainly: slower, never broken.
@@ -371,6 +487,7 @@ def import_pyrender():
         if "pyrender" in sys.modules:
             return sys.modules["pyrender"]
         placed = []
+        networkx_stand_in = _place_networkx_stand_in()
         for name in DEFERRED_PACKAGES:
             spec = importlib.util.find_spec(name) if name not in sys.modules else None
             if spec is not None and spec.submodule_search_locations:
@@ -382,12 +499,16 @@ def import_pyrender():
             sys.modules["pyrender.viewer"] = viewer
             placed.append("pyrender.viewer")
         try:
-            return importlib.import_module("pyrender")
+            module = importlib.import_module("pyrender")
         except Exception:  # noqa: BLE001 - an unexpected pyrender: withdraw and import it the plain way
             for name in list(sys.modules):
                 if name == "pyrender" or name.startswith("pyrender.") or name in placed:
                     del sys.modules[name]
+            if networkx_stand_in is not None and sys.modules.get("networkx") is networkx_stand_in:
+                del sys.modules["networkx"]
             return importlib.import_module("pyrender")
+        _withdraw_networkx_stand_in(networkx_stand_in)
+        return module
 
 
 def create_platform(name: str, width: int = 1, height: int = 1, device: str | int | None = None):

@@ -63,3 +63,78 @@ def test_an_unexpected_pyrender_falls_back_to_the_plain_import():
                           "viewer": sys.modules["pyrender"].Viewer.__module__}))
     """)
     assert out == {"trimesh": "module", "shape": [32, 32, 3], "viewer": "pyrender.viewer"}
+
+
+def test_render_leaves_networkx_and_freetype_unloaded_and_scenes_behave_as_with_networkx():
+    # pyrender.scene keeps its transform tree in facerender's _SceneTree; the same scene built on the real
+    # networkx gives the same poses, the same path order and the same errors.
+    out = run("""
+        import json, re, sys
+        import numpy as np
+        from facerender import render as R
+        img = R.render(np.zeros(66), size=32)
+        before = {k: type(sys.modules[k]).__name__ if k in sys.modules else None for k in ("networkx", "freetype")}
+        import pyrender, pyrender.scene as ps
+        shim = ps.nx
+        rng = np.random.default_rng(3)
+
+        def build():
+            nodes = [pyrender.Node(matrix=np.vstack([rng.normal(size=(3, 4)), [0, 0, 0, 1]])) for _ in range(9)]
+            scene = pyrender.Scene()
+            parents = [None, 0, 0, 1, 3, 3, None, 6, 4]
+            for i, p in enumerate(parents):
+                scene.add_node(nodes[i], None if p is None else nodes[p])
+            scene.remove_node(nodes[3])          # takes 4, 5 and 8 with it
+            scene.remove_node(nodes[6])          # and 7 with it
+            scene.add_node(nodes[6])
+            scene.add_node(nodes[3], nodes[7])   # back (with 4, 5, 8, its children), under another parent
+            poses = [scene.get_pose(n).tolist() for n in nodes if n in scene.nodes]
+            paths = [[nodes.index(x) if x != "world" else -1 for x in scene._path_cache[n]]
+                     for n in nodes if n in scene._path_cache]
+            try:
+                scene.remove_node(pyrender.Node())  # never added
+                err = None
+            except Exception as exc:
+                err = [type(exc).__module__ + "." + type(exc).__name__, re.sub(" at 0x[0-9a-f]+", "", str(exc))]
+            return poses, paths, err
+
+        state = rng.bit_generator.state
+        ours = build()
+        import networkx
+        ps.nx = networkx
+        rng.bit_generator.state = state
+        theirs = build()
+        ps.nx = shim
+        print(json.dumps({"before": before, "shim": type(shim).__name__, "same": ours == theirs, "err": ours[2],
+                          "paths": ours[1], "again": bool(np.array_equal(img, R.render(np.zeros(66), size=32)))}))
+    """)
+    assert out["before"] == {"networkx": None, "freetype": "_DeferredModule"}
+    assert out["shim"] == "_SceneGraphs" and out["same"] and out["again"]
+    assert out["err"][0] == "networkx.exception.NetworkXError" and "is not in the digraph" in out["err"][1]
+    assert [3, 7, 6, -1] in out["paths"]  # the re-parented node's path, up to the world
+
+
+def test_pyrender_uses_only_the_scene_graph_calls_facerender_provides():
+    # A newer pyrender that calls another networkx function or graph method would meet a name the tree lacks:
+    # this fails first, naming it (add it to backends._SceneTree / SCENE_GRAPH_NAMES, or drop the tree).
+    import re
+
+    import pyrender
+
+    from facerender.backends import SCENE_GRAPH_NAMES, _SceneGraphs, _SceneTree
+
+    package = Path(pyrender.__file__).parent
+    used_nx, used_graph = set(), set()
+    for path in package.rglob("*.py"):
+        text = path.read_text(encoding="utf-8")
+        if path.name != "scene.py":
+            assert "networkx" not in text and "_digraph" not in text, path
+            continue
+        used_nx |= set(re.findall(r"\bnx\.(\w+)", text))
+        used_graph |= set(re.findall(r"_digraph\.(\w+)", text))
+        assert re.findall(r"^\s*(?:import networkx as nx|from networkx|import networkx)\b.*$", text, re.M) == \
+            ["import networkx as nx"]
+    assert used_nx and used_nx <= set(SCENE_GRAPH_NAMES["nx"]), used_nx
+    assert used_graph and used_graph <= set(SCENE_GRAPH_NAMES["graph"]), used_graph
+    assert all(callable(getattr(_SceneGraphs, n, None)) for n in SCENE_GRAPH_NAMES["nx"])
+    assert all(callable(getattr(_SceneTree, n, None)) for n in SCENE_GRAPH_NAMES["graph"])
