@@ -64,10 +64,24 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
     click.echo(f"facerender: warning: {message}", err=True)
 
 
+def _skip_exit_collection() -> None:
+    """Registered first, so it runs after every other exit handler (the renderer's close among them): the
+    objects left are about to go with the process, and freezing them spares the interpreter's collections at
+    shutdown, which walk every one of them (~0.1 s of a render's cold start with pyrender and PyOpenGL loaded).
+    They are still freed by reference counting; only cycles are left to the operating system."""
+    import gc
+
+    gc.freeze()
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the command, turning the project's own errors into one line and exit code 1."""
     import warnings
 
+    if argv is None:  # this process's own command line (console script, python -m facerender): it ends next
+        import atexit
+
+        atexit.register(_skip_exit_collection)
     warnings.showwarning = _show_warning
     try:
         rc = cli.main(args=argv, prog_name="facerender", standalone_mode=False)

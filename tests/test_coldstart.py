@@ -1,0 +1,50 @@
+"""What the command line does to start and end fast (docs/batch.md, cold start): it skips the interpreter's
+garbage collections at exit only when it is the process's own command line, after every exit handler ran."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run(code: str, *args: str) -> dict:
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.run([sys.executable, "-c", textwrap.dedent(code), *args], capture_output=True, text=True,
+                          env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def test_the_command_line_freezes_the_heap_only_after_the_other_exit_handlers():
+    out = run("""
+        import atexit, gc, json, sys
+        from facerender import cli
+        order = []
+        atexit.register(lambda: order.append(("registered before main", gc.get_freeze_count())))
+        sys.argv = ["facerender", "faps"]
+        rc = cli.main()                       # the process's own command line
+        atexit.register(lambda: order.append(("registered after main", gc.get_freeze_count())))
+        before = gc.get_freeze_count()
+        atexit._run_exitfuncs()
+        print(json.dumps({"rc": rc, "before": before, "after": gc.get_freeze_count(), "order": order}))
+    """)
+    assert out["rc"] == 0 and out["before"] == 0
+    assert out["after"] > 0  # frozen in the end
+    # after every handler registered while it ran (the renderer's close is one); one from before runs later
+    assert out["order"][0] == ["registered after main", 0] and out["order"][1][0] == "registered before main"
+
+
+def test_main_called_with_arguments_leaves_the_collector_alone():
+    out = run("""
+        import atexit, gc, json
+        from facerender import cli
+        rc = cli.main(["faps"])               # a caller's own process (tests, scripts): not ours to end
+        atexit._run_exitfuncs()
+        print(json.dumps({"rc": rc, "frozen": gc.get_freeze_count()}))
+    """)
+    assert out == {"rc": 0, "frozen": 0}
