@@ -74,6 +74,21 @@ def _skip_exit_collection() -> None:
     gc.freeze()
 
 
+BLAS_THREAD_TIMEOUT = ("OPENBLAS_THREAD_TIMEOUT", "4")  # 2**4 cycles of spinning: idle threads sleep at once
+
+
+def _let_blas_threads_sleep() -> None:
+    """OpenBLAS (numpy's BLAS) keeps its idle threads spinning after each product (2**28 cycles, ~0.1 s, by
+    default); beside llvmpipe, which renders on every core, the spin takes a core from the picture (~0.08 s
+    of CPU in a render's cold start on 2 cores). With a short timeout the threads still share the work and
+    sleep between products; the numbers are the same. Only before numpy is imported, and a user's own
+    setting wins; processes the command starts (batch workers) inherit it."""
+    import os
+
+    if "numpy" not in sys.modules:
+        os.environ.setdefault(*BLAS_THREAD_TIMEOUT)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: run the command, turning the project's own errors into one line and exit code 1."""
     import warnings
@@ -82,6 +97,7 @@ def main(argv: list[str] | None = None) -> int:
         import atexit
 
         atexit.register(_skip_exit_collection)
+        _let_blas_threads_sleep()
     warnings.showwarning = _show_warning
     try:
         rc = cli.main(args=argv, prog_name="facerender", standalone_mode=False)

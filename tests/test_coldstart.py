@@ -48,3 +48,24 @@ def test_main_called_with_arguments_leaves_the_collector_alone():
         print(json.dumps({"rc": rc, "frozen": gc.get_freeze_count()}))
     """)
     assert out == {"rc": 0, "frozen": 0}
+
+
+def test_the_command_line_lets_blas_threads_sleep_before_numpy_loads_and_a_users_setting_wins(monkeypatch):
+    code = """
+        import importlib.abc, json, os, sys
+        seen = {}
+        class Watch(importlib.abc.MetaPathFinder):
+            def find_spec(self, name, path, target=None):
+                if name == "numpy" and "numpy" not in seen:
+                    seen["numpy"] = os.environ.get("OPENBLAS_THREAD_TIMEOUT")
+                return None
+        sys.meta_path.insert(0, Watch())
+        from facerender import cli
+        sys.argv = ["facerender", "eval", "joy"]   # evaluating imports numpy
+        rc = cli.main()
+        print(json.dumps({"rc": rc, "at numpy import": seen.get("numpy")}))
+    """
+    monkeypatch.delenv("OPENBLAS_THREAD_TIMEOUT", raising=False)
+    assert run(code) == {"rc": 0, "at numpy import": "4"}
+    monkeypatch.setenv("OPENBLAS_THREAD_TIMEOUT", "20")
+    assert run(code) == {"rc": 0, "at numpy import": "20"}
