@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import difflib
 import io
+import re
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
@@ -38,6 +39,29 @@ class Expression:
 Entry = Union[Expression, Definition]
 
 
+class _Pending:
+    """An entry of the packaged library read but not parsed yet: it is parsed the first time it is looked up,
+    so a sentence pays only for the names it uses (one word of 60 for ``render joy``). Copies of a library
+    share it, and with it the parsed entry. ``kind`` ("expression"/"definition") is known before parsing."""
+
+    __slots__ = ("kind", "_make", "_entry")
+
+    def __init__(self, kind: str, make) -> None:
+        self.kind = kind
+        self._make = make
+        self._entry: Entry | None = None
+
+    def resolve(self) -> Entry:
+        if self._entry is None:
+            self._entry = self._make()
+            self._make = None
+        return self._entry
+
+
+def _resolved(entry):
+    return entry.resolve() if isinstance(entry, _Pending) else entry
+
+
 class Library:
     """Names a sentence can use: expressions and definitions, in the order they were added."""
 
@@ -48,7 +72,7 @@ class Library:
     # -- reading
     def lookup(self, name: str) -> Entry | None:
         """The expression or definition called ``name``, or None."""
-        return self._entries.get(name)
+        return _resolved(self._entries.get(name))
 
     def __contains__(self, name: str) -> bool:
         return name in self._entries
@@ -59,17 +83,17 @@ class Library:
             close = difflib.get_close_matches(name, list(self._entries), n=3, cutoff=0.6)
             hint = f"; did you mean {', '.join(close)}?" if close else ""
             raise LanguageError(f"unknown name {name!r}{hint}")
-        return entry
+        return _resolved(entry)
 
     def names(self) -> tuple[str, ...]:
         """All names, packaged ones first, in the order they were defined."""
         return tuple(self._entries)
 
     def expressions(self) -> tuple[Expression, ...]:
-        return tuple(e for e in self._entries.values() if isinstance(e, Expression))
+        return tuple(e for e in map(_resolved, self._entries.values()) if isinstance(e, Expression))
 
     def definitions(self) -> tuple[Definition, ...]:
-        return tuple(e for e in self._entries.values() if isinstance(e, Definition))
+        return tuple(e for e in map(_resolved, self._entries.values()) if isinstance(e, Definition))
 
     def describe(self, name: str) -> str:
         """The one-line description of ``name`` (for a definition, its comment, else its text)."""
@@ -113,6 +137,23 @@ class Library:
         self._add(name, Expression(name, state, description, source, kind, "Python"), "added from Python")
         return self
 
+    def add_pending_expression(self, name: str, make_state, description: str = "", source: str = "",
+                               kind: str = "user") -> "Library":
+        """Add a named state that ``make_state()`` builds when the name is first used (for tables of many
+        words, of which a sentence uses few); the result is checked as ``add_expression`` checks it."""
+        _check_name(name)
+
+        def make() -> Expression:
+            from .algebra import FacialState
+
+            state = make_state()
+            if not isinstance(state, FacialState):
+                raise LanguageError(f"expression {name!r}: a FacialState is needed, not {type(state).__name__}")
+            return Expression(name, state, description, source, kind, "Python")
+
+        self._add(name, _Pending("expression", make), "added from Python")
+        return self
+
     def define(self, text: str, description: str = "") -> "Library":
         """Add one definition written in the language, e.g. ``"grin(w=1) = w * smile[mouth]"``."""
         self._add_definitions([parse_definition(text, description=description)], origin="added from Python")
@@ -153,7 +194,7 @@ class Library:
                        line_offset=d.line_offset)
         for d in definitions:
             trial._check_names(d)
-        trial._check_recursion()
+        trial._check_recursion({d.name for d in definitions})
         self._entries, self._origins = trial._entries, trial._origins
 
     def _check_names(self, d: Definition) -> None:
@@ -176,9 +217,13 @@ class Library:
                                         line=tok.line, column=tok.column, source=d.source,
                                         line_offset=d.line_offset)
 
-    def _check_recursion(self) -> None:
-        """A definition that reaches itself (directly or through others) is an error, found at load time."""
-        defs = {n: e for n, e in self._entries.items() if isinstance(e, Definition)}
+    def _check_recursion(self, new: set[str]) -> None:
+        """A definition that reaches itself (directly or through others) is an error, found at load time.
+
+        Only the ``new`` definitions can close a cycle: those already in the library were checked when they
+        came, and none of them can use a name defined after it (a name is never defined twice); so the walk
+        stays among the new ones, and the packaged words need not be parsed for it."""
+        defs = {n: e for n, e in self._entries.items() if n in new and isinstance(e, Definition)}
         graph = {n: sorted(u for u in d.names_used() if u in defs) for n, d in defs.items()}
         state: dict[str, int] = {}  # 1 = on the path, 2 = done
         for root in graph:
@@ -203,9 +248,9 @@ class Library:
                     path.append(nxt)
                     stack.append(iter(graph[nxt]))
 
-    def _load_csv(self, text: str, source: str) -> None:
-        from .algebra import FacialState
-
+    def _load_csv(self, text: str, source: str, lazy: bool = False) -> None:
+        """Add the rows of an expressions CSV; ``lazy`` (the packaged file only, which the tests read whole)
+        checks names now and parses each row's FAP literal when the name is first looked up."""
         reader = csv.DictReader(io.StringIO(text))
         missing = [c for c in CSV_COLUMNS if c not in (reader.fieldnames or ())]
         if missing:
@@ -215,24 +260,60 @@ class Library:
         for row in reader:
             line = reader.line_num
             name = (row["name"] or "").strip()
-            try:
+            if lazy:
                 _check_name(name)
-                values = parse_literal(row["faps"] or "", source=f"{source}, line {line}, column faps")
-                state = FacialState.from_dict(values)
-            except LanguageError as exc:  # parse_literal already names the file and line
-                msg = str(exc)
-                raise LanguageError(msg if msg.startswith(source) else f"{source}, line {line}: {msg}") from None
-            except FacerenderError as exc:
-                raise LanguageError(f"{source}, line {line} ({name}): {exc}") from None
-            entry = Expression(name, state, (row["description"] or "").strip(), (row["source"] or "").strip(),
-                               (row["kind"] or "user").strip(), f"{source}, line {line}")
+                entry = _Pending("expression", lambda row=row, line=line: _csv_expression(row, line, source))
+            else:
+                entry = _csv_expression(row, line, source)
             trial._add(name, entry, f"{source}, line {line}", source=source, line=line)
         self._entries, self._origins = trial._entries, trial._origins
 
+    def _load_words_lazily(self, text: str, source: str) -> None:
+        """Add the packaged definitions (``words.fr``) named now and parsed on first use; ``load_text`` reads
+        a user's definitions file whole instead (every error found at load). Tests check both agree."""
+        trial = self.copy()
+        for chunk, start, comment in _definition_chunks(text, source):
+            name = _DEFINED_NAME.match(chunk)
+            if name is None:  # not the shape of a definition: let the parser say why, now
+                parse_definition(chunk, source=source, line_offset=start, description=comment)
+                raise LanguageError(f"{source}, line {start + 1}: cannot read the definition's name")
+            entry = _Pending("definition", lambda c=chunk, s=start, d=comment, n=name.group(1):
+                             _named(parse_definition(c, source=source, line_offset=s, description=d), n))
+            trial._add(name.group(1), entry, f"{source}, line {start + 1}", text=chunk, line=1, column=1,
+                       source=source, line_offset=start)
+        self._entries, self._origins = trial._entries, trial._origins
+
+
+def _csv_expression(row: dict, line: int, source: str) -> Expression:
+    """One row of an expressions CSV as an Expression; errors name the file and line."""
+    from .algebra import FacialState
+
+    name = (row["name"] or "").strip()
+    try:
+        _check_name(name)
+        values = parse_literal(row["faps"] or "", source=f"{source}, line {line}, column faps")
+        state = FacialState.from_dict(values)
+    except LanguageError as exc:  # parse_literal already names the file and line
+        msg = str(exc)
+        raise LanguageError(msg if msg.startswith(source) else f"{source}, line {line}: {msg}") from None
+    except FacerenderError as exc:
+        raise LanguageError(f"{source}, line {line} ({name}): {exc}") from None
+    return Expression(name, state, (row["description"] or "").strip(), (row["source"] or "").strip(),
+                      (row["kind"] or "user").strip(), f"{source}, line {line}")
+
+
+# The name a definition starts with (``asym(E, w=2) = ...`` or ``wink = ...``), read without the parser.
+_DEFINED_NAME = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)\s*[(=]")
+
+
+def _named(d: Definition, name: str) -> Definition:
+    if d.name != name:  # pragma: no cover - the pattern above reads names as the grammar does
+        raise LanguageError(f"definition read as {name!r} parses as {d.name!r}", text=d.text, source=d.source,
+                            line_offset=d.line_offset)
+    return d
+
 
 def _check_name(name: str) -> None:
-    import re
-
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name or ""):
         raise LanguageError(f"{name!r} is not a valid name (letters, digits and _, not starting with a digit)")
 
@@ -240,6 +321,12 @@ def _check_name(name: str) -> None:
 def split_definitions(text: str, source: str | None = None) -> Iterable[Definition]:
     """Cut a definitions file into definitions: a line starting in column 1 begins one, an indented line
     continues it, ``#`` lines are comments (the one right above a definition is its description)."""
+    for chunk, start, comment in _definition_chunks(text, source):
+        yield parse_definition(chunk, source=source, line_offset=start, description=comment)
+
+
+def _definition_chunks(text: str, source: str | None = None) -> Iterable[tuple[str, int, str]]:
+    """(text, first line - 1, description) of each definition of a definitions file, unparsed."""
     lines = text.split("\n")
     start, chunk, comment, pending_comment = None, [], "", ""
     for i, raw in enumerate(lines + [""]):
@@ -247,7 +334,7 @@ def split_definitions(text: str, source: str | None = None) -> Iterable[Definiti
         stripped = line.strip()
         begins = bool(stripped) and not line[0].isspace() and not stripped.startswith("#")
         if (begins or i == len(lines)) and chunk:
-            yield parse_definition("\n".join(chunk).rstrip(), source=source, line_offset=start, description=comment)
+            yield "\n".join(chunk).rstrip(), start, comment
             chunk, start = [], None
         if i == len(lines):
             break
@@ -257,7 +344,7 @@ def split_definitions(text: str, source: str | None = None) -> Iterable[Definiti
         elif stripped.startswith("#") and not line[0].isspace():
             pending_comment = stripped.lstrip("#").strip()
             if chunk:  # a comment in column 1 ends the definition above
-                yield parse_definition("\n".join(chunk).rstrip(), source=source, line_offset=start, description=comment)
+                yield "\n".join(chunk).rstrip(), start, comment
                 chunk, start = [], None
         elif not stripped:
             pending_comment = ""
@@ -272,14 +359,28 @@ def split_definitions(text: str, source: str | None = None) -> Iterable[Definiti
 
 @lru_cache(maxsize=1)
 def _packaged() -> Library:
+    """The packaged library, its entries parsed on first use (``_packaged_eager`` parses them all at once)."""
+    return _packaged_library(lazy=True)
+
+
+def _packaged_library(lazy: bool) -> Library:
     lib = Library()
     data = resources.files("facerender.data")
-    lib._load_csv(data.joinpath("expressions.csv").read_text(encoding="utf-8"), "expressions.csv")
-    lib.load_text(data.joinpath("words.fr").read_text(encoding="utf-8"), "words.fr")
+    lib._load_csv(data.joinpath("expressions.csv").read_text(encoding="utf-8"), "expressions.csv", lazy=lazy)
+    words = data.joinpath("words.fr").read_text(encoding="utf-8")
+    if lazy:
+        lib._load_words_lazily(words, "words.fr")
+    else:
+        lib.load_text(words, "words.fr")
     from .interop import facs
 
-    facs.register(lib)  # AU1 ... AU64 as words (kind "au")
+    facs.register(lib, lazy=lazy)  # AU1 ... AU64 as words (kind "au")
     return lib
+
+
+def _packaged_eager() -> Library:
+    """The packaged library parsed and checked whole, as a user's files are (the tests compare the two)."""
+    return _packaged_library(lazy=False)
 
 
 def default_library() -> Library:

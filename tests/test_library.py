@@ -227,3 +227,68 @@ def test_expressions_command_lists_names_with_descriptions(capsys):
     assert any(line.startswith("asym(E, w=2)") for line in lines)
     code, out, _ = run(capsys, "expressions", "--kind", "viseme")
     assert [line.split()[0] for line in out.strip().split("\n")] == VISEMES
+
+
+# -- the packaged library is parsed on first use (cold start): same entries, same errors as reading it whole
+
+def test_packaged_library_parsed_on_first_use_equals_the_library_read_whole():
+    from facerender.library import _packaged_eager, _packaged_library
+
+    lazy, eager = _packaged_library(lazy=True), _packaged_eager()
+    assert lazy.names() == eager.names() and len(lazy.names()) > 60
+    assert lazy._origins == eager._origins
+    for name in eager.names():
+        assert lazy.lookup(name) == eager.lookup(name), name
+    assert lazy.expressions() == eager.expressions() and lazy.definitions() == eager.definitions()
+    assert [lazy.describe(n) for n in lazy.names()] == [eager.describe(n) for n in eager.names()]
+
+
+def test_a_sentence_parses_only_the_library_words_it_uses():
+    from facerender.library import _Pending, _packaged_library
+
+    lib = _packaged_library(lazy=True)
+    pending = {n: e for n, e in lib._entries.items() if isinstance(e, _Pending)}
+    assert len(pending) == len(lib.names())  # nothing parsed at load
+    evaluate("asym(joy)", library=lib.copy())  # a word and the expression it is given
+    parsed = sorted(n for n, e in pending.items() if e._entry is not None)
+    assert parsed == ["asym", "joy"]
+
+
+def test_a_bad_packaged_row_or_word_fails_on_use_with_the_message_a_whole_read_gives():
+    csv_text = 'name,kind,description,faps,source\nok,user,d,"{open_jaw: 10}",s\nx,user,d,"{open_jow: 1}",s\n'
+    lazy = Library()
+    lazy._load_csv(csv_text, "expressions.csv", lazy=True)
+    with pytest.raises(LanguageError) as whole:
+        Library()._load_csv(csv_text, "expressions.csv")
+    with pytest.raises(LanguageError) as on_use:
+        evaluate("x", library=lazy)
+    assert str(on_use.value) == str(whole.value) and "line 3" in str(whole.value)
+    assert evaluate("ok", library=lazy)["open_jaw"] == 10
+
+    words = "# fine\nfine = ok\n\nbad(E) = E +\n"
+    lazy._load_words_lazily(words, "words.fr")
+    eager = Library()
+    eager._load_csv(csv_text.rsplit("x,", 1)[0], "expressions.csv")
+    with pytest.raises(LanguageError) as whole:
+        eager.load_text(words, "words.fr")
+    with pytest.raises(LanguageError) as on_use:
+        evaluate("bad(ok)", library=lazy)
+    assert str(on_use.value) == str(whole.value)
+    assert "words.fr: line 4" in str(on_use.value)
+    assert evaluate("fine", library=lazy)["open_jaw"] == 10 and lazy.describe("fine") == "fine"
+
+
+def test_user_definitions_on_the_packaged_words_still_find_cycles_and_unknown_names():
+    lib = default_library()
+    with pytest.raises(LanguageError, match="recursive definition: a -> b -> a"):
+        lib.load_text("a = asym(b)\nb = partial(a, 0.5)\n", source="user.fr")
+    with pytest.raises(LanguageError, match="did you mean"):
+        lib.load_text("c = asym(smlie)\n", source="user.fr")
+    lib.load_text("lopsided = asym(smile, 1.5)\n", source="user.fr")
+    assert evaluate("lopsided", library=lib) == evaluate("asym(smile, 1.5)")
+
+
+def test_a_pending_expression_must_make_a_state():
+    lib = Library().add_pending_expression("odd", lambda: {"open_jaw": 1})
+    with pytest.raises(LanguageError, match="a FacialState is needed, not dict"):
+        lib.lookup("odd")

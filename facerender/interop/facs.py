@@ -184,11 +184,16 @@ def au_state(au: str | int, intensity: float = 1.0):
     return FacialState(combine([Term(get(au).label, float(intensity))]))
 
 
-def register(library) -> None:
-    """Add every AU of the table to a Library as an expression (kind ``au``), so ``AU12`` is a word."""
+def register(library, lazy: bool = False) -> None:
+    """Add every AU of the table to a Library as an expression (kind ``au``), so ``AU12`` is a word;
+    ``lazy`` (the packaged library) makes each AU's state when the word is first used."""
     for unit in table().values():
-        library.add_expression(unit.label, au_state(unit.label), f"{unit.name} ({unit.muscles})",
-                               unit.source, kind="au")
+        description = f"{unit.name} ({unit.muscles})"
+        if lazy:
+            library.add_pending_expression(unit.label, lambda label=unit.label: au_state(label), description,
+                                           unit.source, kind="au")
+        else:
+            library.add_expression(unit.label, au_state(unit.label), description, unit.source, kind="au")
 
 
 # ------------------------------------------------------------------------------------------- the fit
