@@ -6,6 +6,8 @@ process, interleaved frame by frame: a static frame of a ~1000-triangle proxy of
 shaders, lights, MSAA; needs meshoptimizer, the lod extra); resident memory over many frames of a
 changing state; and the cold start of ``facerender render joy -o x.png`` as a whole process, next to
 ``python -c "import numpy"`` as the machine's baseline in the same run. Load averages are printed.
+The cold start with the default backend choice, with and without cached bytecode, against another checkout
+and phase by phase: ``benchmarks/bench_coldstart.py``.
 
     python benchmarks/bench_render.py                 # 1000-frame memory run (the venv's python)
     python benchmarks/bench_render.py --frames 200 --sizes 256 --details full,auto,low
