@@ -1,4 +1,4 @@
-"""What the command line does to start and end fast (docs/batch.md, cold start): it skips the interpreter's
+"""What the command line does to start and end fast (docs/batch.md, cold start): BLAS threads that sleep, and it skips the interpreter's
 garbage collections at exit only when it is the process's own command line, after every exit handler ran."""
 from __future__ import annotations
 
