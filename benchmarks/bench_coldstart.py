@@ -125,7 +125,8 @@ def median(xs: list[float]) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=5, help="whole-process runs of each command per mode")
-    ap.add_argument("--modes", default="cached,env", help="cached (bytecode cached, as installed), env (as this shell runs)")
+    ap.add_argument("--modes", default="cached,env",
+                    help="cached (bytecode cached, as installed), env (as this shell runs)")
     ap.add_argument("--against", metavar="DIR", help="another checkout to time in the same alternation")
     ap.add_argument("--phase-runs", type=int, default=3, help="instrumented runs for the breakdown (0: none)")
     args = ap.parse_args()
@@ -186,7 +187,8 @@ def phase_breakdown(runs: int, cwd: str, cache: str) -> None:
         data = json.loads(line[len("PHASES"):])
         for label, w, c in data["marks"]:
             per.setdefault(label, []).append((w, c))
-        per.setdefault("interpreter start (exec to first line)", []).append((data["exec_to_start"], data["cpu_at_start"]))
+        per.setdefault("interpreter start (exec to first line)", []).append(
+            (data["exec_to_start"], data["cpu_at_start"]))
         per.setdefault("exit (after the command to process gone)", []).append((t_end - data["end"], float("nan")))
         totals.append((wall, cpu))
     print(f"== phases (median of {runs} instrumented runs, bytecode cached; wall s / CPU s; the context "

@@ -1,5 +1,6 @@
-"""What the command line does to start and end fast (docs/batch.md, cold start): BLAS threads that sleep, and it skips the interpreter's
-garbage collections at exit only when it is the process's own command line, after every exit handler ran."""
+"""What the command line does to start and end fast (docs/batch.md, cold start): numpy's BLAS threads
+sleep instead of spinning beside llvmpipe, and the interpreter's garbage collections at exit are skipped,
+only when it is the process's own command line and after every exit handler ran."""
 from __future__ import annotations
 
 import json
