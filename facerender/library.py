@@ -108,6 +108,13 @@ class Library:
 
         return evaluate(name, library=self)
 
+    def __getstate__(self) -> dict:
+        """Pickled (sent to another process) or deep-copied with every entry parsed: a pending entry holds a
+        function that only this process can run."""
+        state = dict(self.__dict__)
+        state["_entries"] = {n: _resolved(e) for n, e in self._entries.items()}
+        return state
+
     def copy(self) -> "Library":
         new = Library()
         new._entries = dict(self._entries)

@@ -288,6 +288,20 @@ def test_user_definitions_on_the_packaged_words_still_find_cycles_and_unknown_na
     assert evaluate("lopsided", library=lib) == evaluate("asym(smile, 1.5)")
 
 
+def test_a_library_with_pending_entries_pickles_and_deep_copies_as_the_whole_read_one():
+    import copy
+    import pickle
+
+    from facerender.library import _packaged_eager
+
+    lib = default_library().load_text("lopsided = asym(smile, 1.5)\n", source="user.fr")
+    eager = _packaged_eager()
+    for clone in (pickle.loads(pickle.dumps(lib)), copy.deepcopy(lib)):
+        assert clone.names() == lib.names() and clone._origins == lib._origins
+        assert [clone.lookup(n) for n in eager.names()] == [eager.lookup(n) for n in eager.names()]
+        assert evaluate("lopsided", library=clone) == evaluate("asym(smile, 1.5)")
+
+
 def test_a_pending_expression_must_make_a_state():
     lib = Library().add_pending_expression("odd", lambda: {"open_jaw": 1})
     with pytest.raises(LanguageError, match="a FacialState is needed, not dict"):
