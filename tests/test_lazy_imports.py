@@ -98,6 +98,9 @@ def test_render_leaves_networkx_and_freetype_unloaded_and_scenes_behave_as_with_
                 err = [type(exc).__module__ + "." + type(exc).__name__, re.sub(" at 0x[0-9a-f]+", "", str(exc))]
             return poses, paths, err
 
+        face = sys.modules["freetype"].Face(str(__import__("pathlib").Path(pyrender.__file__).parent
+                                                / "fonts" / "OpenSans-Regular.ttf"))  # the real one loads now
+        font = {"family": face.family_name.decode(), "module": type(sys.modules["freetype"]).__name__}
         state = rng.bit_generator.state
         ours = build()
         import networkx
@@ -105,10 +108,12 @@ def test_render_leaves_networkx_and_freetype_unloaded_and_scenes_behave_as_with_
         rng.bit_generator.state = state
         theirs = build()
         ps.nx = shim
-        print(json.dumps({"before": before, "shim": type(shim).__name__, "same": ours == theirs, "err": ours[2],
+        print(json.dumps({"before": before, "font": font, "shim": type(shim).__name__, "same": ours == theirs,
+                          "err": ours[2],
                           "paths": ours[1], "again": bool(np.array_equal(img, R.render(np.zeros(66), size=32)))}))
     """)
     assert out["before"] == {"networkx": None, "freetype": "_DeferredModule"}
+    assert out["font"] == {"family": "Open Sans", "module": "module"}  # freetype works when a font is made
     assert out["shim"] == "_SceneGraphs" and out["same"] and out["again"]
     assert out["err"][0] == "networkx.exception.NetworkXError" and "is not in the digraph" in out["err"][1]
     assert [3, 7, 6, -1] in out["paths"]  # the re-parented node's path, up to the world
