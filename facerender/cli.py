@@ -74,11 +74,11 @@ def _skip_exit_collection() -> None:
     gc.freeze()
 
 
-BLAS_THREAD_TIMEOUT = ("OPENBLAS_THREAD_TIMEOUT", "4")  # 2**4 cycles of spinning: idle threads sleep at once
+BLAS_THREAD_TIMEOUT = ("OPENBLAS_THREAD_TIMEOUT", "4")  # 2**4 ticks (its minimum): idle threads sleep at once
 
 
 def _let_blas_threads_sleep() -> None:
-    """OpenBLAS (numpy's BLAS) keeps its idle threads spinning after each product (2**28 cycles, ~0.1 s, by
+    """OpenBLAS (numpy's BLAS) keeps its idle threads spinning after each product (2**28 clock ticks, ~0.1 s, by
     default); beside llvmpipe, which renders on every core, the spin takes a core from the picture (~0.08 s
     of CPU in a render's cold start on 2 cores). With a short timeout the threads still share the work and
     sleep between products; the numbers are the same. Only before numpy is imported, and a user's own
