@@ -4,7 +4,8 @@ Run: python docs/make_tested_ranges.py [--write]
 
 For every FAP alone (and for every inner/outer lip pair moved together, the way MPEG-4 streams move
 them), walk out from 0 towards each end of the human domain (data/domains.csv) in 1/32 steps and keep
-the last value at which no triangle of the face turns over and the lips do not pass through each other.
+the last value at which no triangle of the face turns over and neither the lips nor the eyelids pass
+through each other.
 Prints the table; ``--write`` replaces the two CSV files (they are data the tests read).
 """
 from __future__ import annotations
@@ -31,7 +32,7 @@ def human_domain() -> dict[int, tuple[int, int]]:
 
 
 def clean(model, states: np.ndarray) -> np.ndarray:
-    """Per state: True if no triangle turned over and the lips did not interpenetrate."""
+    """Per state: True if no triangle turned over and neither the lips nor the lids interpenetrate."""
     f = model.faces
     v0 = model.vertices
 
@@ -44,6 +45,10 @@ def clean(model, states: np.ndarray) -> np.ndarray:
     out = deform(model, states)
     flips = ((np.einsum("nij,ij->ni", normals(out), n0) <= 0) & ok).sum(axis=1)
     lips = (out[:, up, 1] >= out[:, lo, 1] - 1e-12).all(axis=1)
+    for eye in ("l", "r"):  # nor do the lids: the upper margin never passes below the lower one
+        lu, ll = model.contours.get(f"lid_upper_{eye}"), model.contours.get(f"lid_lower_{eye}")
+        if lu is not None and ll is not None and len(lu) == len(ll):
+            lips &= (out[:, lu, 1] >= out[:, ll, 1] - 1e-12).all(axis=1)
     return (flips == 0) & lips
 
 

@@ -65,6 +65,55 @@ def test_translation_moves_its_feature_point_exactly(model, fap):
             np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6 * np.linalg.norm(want))
 
 
+def _human_domain() -> dict[int, tuple[int, int]]:
+    with resources.files("facerender.data").joinpath("domains.csv").open(newline="") as fh:
+        return {int(r["fap"]): (int(r["human_min"]), int(r["human_max"])) for r in csv.DictReader(fh)}
+
+
+def test_feature_points_move_exactly_over_the_whole_human_domain(model):
+    """Beyond its dead zone a lip or brow FAP drags its linked neighbours along (follow.csv) and a large
+    lip push spreads wider; its own feature point still moves exactly value x FAPU along its vector, to
+    the domain's ends."""
+    dom = _human_domain()
+    d = deformer(model)
+    for f in faps.low_level():
+        if f.index not in d.translation_faps or f.number in (14, 15):
+            continue
+        lo, hi = dom[f.number]
+        i = model.feature_points[f.feature_point]
+        vec = np.asarray(f.vector)
+        for value in sorted({lo, hi, lo // 2, hi // 2} - {0}):
+            got = deform(model, state(**{f.name: value}))[i] - model.vertices[i]
+            assert got @ vec == pytest.approx(value * model.fapu[f.unit], rel=1e-6), (f.name, value)
+
+
+def test_library_states_stay_within_the_follow_dead_zones(model):
+    """Every library state at 1x (neutral, basic expressions, blink, visemes; not the FACS entries) lies
+    inside every dead zone of follow.csv, so its values reach the fields unchanged (the same arithmetic,
+    the same bytes as before the links existed); a single FAP far out drags its neighbours."""
+    from facerender.library import default_library
+
+    lib = default_library()
+    d = deformer(model)
+    rows = []
+    for name in lib.names():
+        if name.startswith("AU"):
+            continue
+        try:
+            rows.append(np.asarray(lib.state(name).values, dtype=np.float64))
+        except Exception:  # a word that needs arguments (asym(E), ...)
+            continue
+    V = np.array(rows)
+    assert len(V) > 20
+    assert d.follow(V) is V
+    big = np.array([state(raise_b_midlip=-2000), state(raise_l_cornerlip=600)])
+    moved = d.follow(big)
+    assert moved[0, faps.index("raise_b_midlip_o")] < -1500 and moved[1, faps.index("raise_l_cornerlip_o")] > 400
+    assert moved[0, faps.index("raise_b_midlip")] == -2000 and moved[1, faps.index("raise_l_cornerlip")] == 600
+    small = np.array([state(raise_l_cornerlip=20)])  # inside the dead zone: nothing follows
+    assert d.follow(small) is small
+
+
 def test_falloff_never_moves_skin_further_than_the_feature_point(model):
     """No vertex moves further per unit than the FAP's own feature point (which may slide across its
     vector, so it can move a little more than value x FAPU in all)."""
@@ -84,8 +133,9 @@ def test_shapes_batches_and_purity(model):
     batch = deform(model, s)
     assert batch.shape == (3,) + v0.shape
     for k in range(3):
-        assert np.array_equal(deform(model, s[k]), batch[k])
-    assert np.array_equal(batch[0], v0)
+        # BLAS may sum a batch's product in another order than one frame's: 1e-10 m apart (float32 fields)
+        np.testing.assert_allclose(deform(model, s[k]), batch[k], rtol=0, atol=1e-9)
+    assert np.array_equal(batch[0], v0)  # a frame whose FAPs are all 0 is the neutral face, bit for bit
     assert np.array_equal(s, keep) and np.array_equal(model.vertices, v0)
     with pytest.raises(DeformError, match="shape"):
         deform(model, np.zeros(65))
@@ -255,6 +305,15 @@ def test_every_fap_moves_something(model):
         assert _moved(model, out, 1e-6).any(), f.name
 
 
+def _lids_apart(model, out) -> bool:
+    """The upper lid margins never pass below the lower ones."""
+    ok = True
+    for eye in ("l", "r"):
+        lu, ll = model.contours[f"lid_upper_{eye}"], model.contours[f"lid_lower_{eye}"]
+        ok &= bool((out[..., lu, 1] >= out[..., ll, 1] - 1e-12).all())
+    return ok
+
+
 def test_no_folds_or_lip_interpenetration_across_tested_ranges(model):
     ranges = _tested_ranges()
     up, lo = model.contours["lip_upper"], model.contours["lip_lower"]
@@ -268,6 +327,7 @@ def test_no_folds_or_lip_interpenetration_across_tested_ranges(model):
         out = deform(model, chunk)
         assert (flipped(model, out) == 0).all()
         assert (out[:, up, 1] >= out[:, lo, 1] - 1e-12).all()
+        assert _lids_apart(model, out)
 
 
 def test_inner_and_outer_lip_pairs_stay_clean_across_their_tested_ranges(model):

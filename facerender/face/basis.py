@@ -29,13 +29,18 @@ RECIPE_DATA = ("face/falloff.csv", "face/partitions.csv")
 RECIPE_CODE = ("fields.py", "weights.py", "shapes.py", "regions.py", "basis.py")
 
 
-def model_key(model) -> str:
-    """Hash of everything the fields depend on: mesh, regions, feature points, units, pivots, recipe, code."""
-    h = hashlib.blake2b(CACHE_FORMAT.encode(), digest_size=32)
-    for a in (model.vertices, model.faces, model.region):
+def hash_arrays(h, *arrays) -> None:
+    """Feed each array's dtype, shape and bytes into the hash ``h`` (the mesh part of a cache key)."""
+    for a in arrays:
         a = np.ascontiguousarray(a)
         h.update(str((a.dtype.str, a.shape)).encode())
         h.update(a.tobytes())
+
+
+def model_key(model) -> str:
+    """Hash of everything the fields depend on: mesh, regions, feature points, units, pivots, recipe, code."""
+    h = hashlib.blake2b(CACHE_FORMAT.encode(), digest_size=32)
+    hash_arrays(h, model.vertices, model.faces, model.region)
     meta = {"fp": {k: [float(c) for c in v] for k, v in sorted(model.fp_positions.items())},
             "fpv": {k: int(v) for k, v in sorted(model.feature_points.items())},
             "fapu": {k: float(v) for k, v in sorted(model.fapu.items())},

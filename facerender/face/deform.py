@@ -3,7 +3,9 @@
 Steps, in order (each skipped when its FAPs are all zero in the batch):
 
 0. couplings — secondary motion tied to a FAP (``data/face/couplings.csv``: a raised cheek raises the
-   lower lid), added to the values the steps see;
+   lower lid), added to the values the steps see; then neighbouring lip points follow each other
+   beyond the strain their skin takes (``follow.py``, ``data/face/follow.csv``; a dead zone, so values
+   within it pass unchanged);
 1. translations — one dense matrix product: each translational FAP has a precomputed displacement
    field (``fields.py``, cached by ``basis.py``: a falloff around its feature point times its region
    mask and side, sliding along the head's coarse shape for the lip, brow and cheek-lift FAPs); its
@@ -24,6 +26,7 @@ import numpy as np
 from .. import faps
 from ..errors import FacerenderError
 from .basis import TranslationBasis, load_fields
+from .follow import Follow
 from .shapes import raised_cosine
 from .weights import head_weight, jaw_weight
 
@@ -31,7 +34,9 @@ N = faps.N_FAPS
 I = {f.name: f.index for f in faps.low_level()}
 JAW_MAX_ANGLE = 0.45  # rad; beyond this the mandible slides down instead of rotating further
 JAW_ROTATION_SHARE = 0.85  # part of the chin's drop made by rotation (the rest by the condyle's slide)
-LIP_PUSH_RADIUS = 0.010  # metres over which a pushed lip carries its neighbours
+LIP_PUSH_RADIUS = 0.010  # metres over which a pushed lip carries its neighbours ...
+LIP_PUSH_SPREAD = 2.5  # ... or this many times the push, if longer (a centimetre's push would crush 10 mm)
+LIP_PUSH_REACH = 0.045  # metres: the farthest a push can spread
 
 
 def coupling_matrix(model) -> np.ndarray | None:
@@ -103,6 +108,7 @@ class Deformer:
         self.translation_mask[self.translation_faps] = True
 
         self.coupling = coupling_matrix(model)
+        self.follow = Follow(model)
         self._init_lids()
         self._init_eyes()
         self._init_jaw()
@@ -220,9 +226,8 @@ class Deformer:
             jl = np.clip(j - 1, 0, len(x_c) - 1)
             j = np.where(np.abs(x_c[jl] - self.v0[cand, 0]) < np.abs(x_c[j] - self.v0[cand, 0]), jl, j)
             d = np.linalg.norm(self.v0[cand] - self.v0[contour[j]], axis=1)
-            g = raised_cosine(d / LIP_PUSH_RADIUS)
-            keep = g > 1e-6
-            out[name] = (cand[keep], j[keep], g[keep])
+            keep = d < LIP_PUSH_REACH
+            out[name] = (cand[keep], j[keep], d[keep])
         self.lip_push = out
 
     def _init_tongue(self):
@@ -244,6 +249,8 @@ class Deformer:
             src = np.any(self.coupling != 0, axis=1)
             if np.any(V[:, src]):
                 V = V + V[:, src] @ self.coupling[src]
+        if len(self.follow.columns) and np.any(V[:, self.follow.columns]):
+            V = self.follow(V)
         n = len(V)
         out = np.empty((n,) + self.v0.shape)
         nz = np.any(V != 0, axis=0)
@@ -353,10 +360,12 @@ class Deformer:
         a_l = np.maximum(0.0, yl - y0l)  # how far the lower lip came up
         tot = a_u + a_l
         share_u = np.where(tot > 1e-12, a_l / np.maximum(tot, 1e-12), 0.5)
-        ids, j, g = self.lip_push["up"]
-        out[:, ids, 1] += (over * share_u)[:, j] * g[None, :]
-        ids, j, g = self.lip_push["lo"]
-        out[:, ids, 1] -= (over * (1 - share_u))[:, j] * g[None, :]
+        for name, push, sign in (("up", over * share_u, 1.0), ("lo", over * (1 - share_u), -1.0)):
+            ids, j, d = self.lip_push[name]
+            # the push fades over LIP_PUSH_RADIUS, or over LIP_PUSH_SPREAD times itself when that is longer
+            rad = np.minimum(np.maximum(LIP_PUSH_RADIUS, LIP_PUSH_SPREAD * np.max(push, axis=1)), LIP_PUSH_REACH)
+            g = raised_cosine(d[None, :] / rad[:, None])
+            out[:, ids, 1] += sign * push[:, j] * g
 
     def _head(self, out, V):
         R = (_rot_y(V[:, I["head_yaw"]] * 1e-5) @ _rot_x(V[:, I["head_pitch"]] * 1e-5)

@@ -153,7 +153,7 @@ def scalar_fields(model) -> dict[int, np.ndarray]:
         unit = model.fapu[f.unit]
         p = model.fp(f.feature_point)
         if row["mask"] == "jaw":
-            w = jaw_weight(model).copy()
+            w = jaw_weight(model, sliding=f.vector[2] != 0).copy()  # a thrust leaves the upper bag behind
             chin_w = w[model.feature_points["2.1"]] if "2.1" in model.feature_points else 1.0
             w = w / max(chin_w, 1e-9)
             share = w

@@ -90,11 +90,10 @@ def choose(detail: str, width: int, height: int) -> str:
 
 def lod_key(model) -> str:
     """Hash of everything a level depends on: mesh, regions, feature points, contours, recipe and code."""
+    from .basis import hash_arrays
+
     h = hashlib.blake2b(CACHE_FORMAT.encode(), digest_size=32)
-    for a in (model.vertices, model.faces, model.region):
-        a = np.ascontiguousarray(a)
-        h.update(str((a.dtype.str, a.shape)).encode())
-        h.update(a.tobytes())
+    hash_arrays(h, model.vertices, model.faces, model.region)
     meta = {"fpv": {k: int(v) for k, v in sorted(model.feature_points.items())},
             "contours": {k: [int(i) for i in v] for k, v in sorted(model.contours.items())},
             "regions": list(model.region_names)}

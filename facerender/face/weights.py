@@ -188,13 +188,15 @@ def side_weight(model, side: str, towards_midline_from: float | None = None) -> 
     return smoothstep(-MIDLINE_BLEND, MIDLINE_BLEND, s)
 
 
-def jaw_weight(model) -> np.ndarray:
+def jaw_weight(model, sliding: bool = False) -> np.ndarray:
     """How much each vertex follows the mandible: 1 for the chin, lower lip, lower teeth and tongue; 0 above.
 
     A geometric field, continuous over the skin: below the lip line in front, below the line from the
     lip corners back to the hinge at the sides, fading under the chin into the neck and behind the hinge.
+    ``sliding``: the field of the jaw thrust: the upper half of the mouth bag stays
+    with the maxilla (a thrust crushed it against the lower half).
     """
-    key = "jaw_weight"
+    key = "jaw_weight:sliding" if sliding else "jaw_weight"
     if key in model._cache:
         return model._cache[key]
     v = model.vertices
@@ -224,6 +226,8 @@ def jaw_weight(model) -> np.ndarray:
     y_base = float(np.min(y))  # the neck's base holds still; the throat stretches all the way down
     w = w * smootherstep(y_base + 0.005, y_under - 0.002, y)
     w = np.where(member(reg, ("teeth_lower", "tongue")), 1.0, w)
+    if sliding:
+        w = np.where(member(reg, ("mouth_upper",)), 0.0, w)
     w = np.where(member(reg, ("teeth_upper", "eyeball_l", "eyeball_r", "ear_l",
                                "ear_r", "nose", "upper_lid_l", "upper_lid_r", "lower_lid_l", "lower_lid_r")), 0.0, w)
     model._cache[key] = w

@@ -1,0 +1,109 @@
+"""Neighbouring lip and brow points that follow each other: a dead-zone coupling of the FAP values.
+
+Two feature points a few millimetres apart (a lip corner's inner and outer point, the points along a lip
+contour, a brow's three points) share the skin between them. Moved apart further than that skin can take, it is crushed into a
+fold, whatever the fields. So a link in ``data/face/follow.csv`` lets the skin take a *strain* each way (mm of
+relative motion per mm of distance between the points): while two linked points differ by less, nothing
+changes (values within the dead zone are passed on bit for bit); beyond it the neighbour is carried along
+so the difference stays at the limit. Chains follow through (a lower lip pulled down 40 mm drags its whole
+contour). Every FAP alone still moves its own feature point by exactly its value; only its neighbours
+move too. Piecewise linear and continuous in the values, so the translation step stays one product.
+"""
+from __future__ import annotations
+
+import csv
+from importlib import resources
+
+import numpy as np
+
+from .. import faps
+from ..errors import FacerenderError
+
+
+class FollowError(FacerenderError, ValueError):
+    """A bad row in data/face/follow.csv."""
+
+
+def _rows() -> list[dict]:
+    with resources.files("facerender.data").joinpath("face/follow.csv").open(newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+class Follow:
+    """The links of one model, as groups of FAP columns with their limits (value units) between any two."""
+
+    def __init__(self, model):
+        groups: dict[int, list] = {}
+        links = []
+        for line, r in enumerate(_rows(), start=2):
+            try:
+                a, b = faps.get(int(r["a"])), faps.get(int(r["b"]))
+                above, below = float(r["above"]), float(r["below"])
+            except (KeyError, ValueError, FacerenderError) as exc:
+                raise FollowError(f"data/face/follow.csv line {line}: {exc}") from None
+            if a.unit != b.unit or abs(abs(float(np.dot(a.vector, b.vector))) - 1.0) > 1e-9:
+                raise FollowError(f"data/face/follow.csv line {line}: FAPs {a.number} ({a.name}) and {b.number} "
+                                  f"({b.name}) must share unit and axis to follow each other")
+            if a.number in model.disabled or b.number in model.disabled:
+                continue
+            if a.feature_point not in model.fp_positions or b.feature_point not in model.fp_positions:
+                continue
+            dist = float(np.linalg.norm(model.fp(a.feature_point) - model.fp(b.feature_point)))
+            sign = float(np.dot(a.vector, b.vector))
+            links.append((a, b, sign, above * dist / model.fapu[a.unit], below * dist / model.fapu[a.unit]))
+        # connected components; each gets an axis (its first FAP's vector) and all-pairs limits
+        parent: dict[int, int] = {}
+
+        def root(k):
+            while parent.setdefault(k, k) != k:
+                k = parent[k]
+            return k
+
+        for a, b, *_ in links:
+            parent[root(a.index)] = root(b.index)
+        for link in links:
+            groups.setdefault(root(link[0].index), []).append(link)
+        self.groups = []
+        for members in groups.values():
+            cols = sorted({f.index for a, b, *_ in members for f in (a, b)})
+            pos = {c: i for i, c in enumerate(cols)}
+            axis = np.asarray(faps.low_level()[cols[0]].vector, dtype=np.float64)
+            sign = np.array([float(np.dot(faps.low_level()[c].vector, axis)) for c in cols])
+            # A[i, j]: how far point i may go above point j along the axis (FAP units)
+            A = np.full((len(cols), len(cols)), np.inf)
+            np.fill_diagonal(A, 0.0)
+            for a, b, sab, up, down in members:
+                if sign[pos[a.index]] * sab != sign[pos[b.index]]:
+                    raise FollowError(f"data/face/follow.csv: FAPs {a.number} and {b.number} disagree in direction "
+                                      f"with the rest of their group")
+                i, j = pos[a.index], pos[b.index]
+                if sign[i] < 0:  # 'above' is along a's own vector; the group's axis may point the other way
+                    up, down = down, up
+                A[i, j] = min(A[i, j], up)
+                A[j, i] = min(A[j, i], down)
+            for k in range(len(cols)):  # Floyd-Warshall: the limit between any two is the tightest chain
+                A = np.minimum(A, A[:, k:k + 1] + A[k:k + 1, :])
+            A = A + np.where(np.eye(len(cols), dtype=bool), np.inf, 0.0)  # a point does not pull itself
+            self.groups.append((np.array(cols), sign, A))
+        self.columns = np.unique(np.concatenate([g[0] for g in self.groups])) if self.groups else np.zeros(0, int)
+
+    def __call__(self, V: np.ndarray) -> np.ndarray:
+        """(N, 66) values -> the values with every linked neighbour carried along (a new array when anything
+        changes, else ``V`` itself)."""
+        out = None
+        for cols, sign, A in self.groups:
+            d = V[:, cols] * sign  # displacement along the group's axis, in the FAPs' unit
+            up = np.max(np.maximum(d, 0.0)[:, :, None] - A[None], axis=1)  # the highest pull up on each
+            down = np.min(np.minimum(d, 0.0)[:, None, :] + A[None], axis=2)  # the lowest pull down on each
+            raise_ = np.maximum(0.0, up - np.maximum(d, 0.0))
+            lower = np.maximum(0.0, np.minimum(d, 0.0) - down)
+            moved = (raise_ > 0) | (lower > 0)
+            if not moved.any():
+                continue
+            if out is None:
+                out = V.copy()
+            new = (d + raise_ - lower) * sign
+            sub = out[:, cols]
+            sub[moved] = new[moved]
+            out[:, cols] = sub
+        return V if out is None else out
