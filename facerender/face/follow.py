@@ -39,6 +39,9 @@ class Follow:
             try:
                 a, b = faps.get(int(r["a"])), faps.get(int(r["b"]))
                 above, below = float(r["above"]), float(r["below"])
+                pulls = (r.get("pulls") or "both").strip()
+                if pulls not in ("both", "forward"):
+                    raise ValueError(f"pulls must be 'both' or 'forward', not {pulls!r}")
             except (KeyError, ValueError, FacerenderError) as exc:
                 raise FollowError(f"data/face/follow.csv line {line}: {exc}") from None
             if a.unit != b.unit or abs(abs(float(np.dot(a.vector, b.vector))) - 1.0) > 1e-9:
@@ -50,7 +53,7 @@ class Follow:
                 continue
             dist = float(np.linalg.norm(model.fp(a.feature_point) - model.fp(b.feature_point)))
             sign = float(np.dot(a.vector, b.vector))
-            links.append((a, b, sign, above * dist / model.fapu[a.unit], below * dist / model.fapu[a.unit]))
+            links.append((a, b, sign, above * dist / model.fapu[a.unit], below * dist / model.fapu[a.unit], pulls))
         # connected components; each gets an axis (its first FAP's vector) and all-pairs limits
         parent: dict[int, int] = {}
 
@@ -72,7 +75,8 @@ class Follow:
             # A[i, j]: how far point i may go above point j along the axis (FAP units)
             A = np.full((len(cols), len(cols)), np.inf)
             np.fill_diagonal(A, 0.0)
-            for a, b, sab, up, down in members:
+            forward_only = any(m[5] == "forward" for m in members)
+            for a, b, sab, up, down, _ in members:
                 if sign[pos[a.index]] * sab != sign[pos[b.index]]:
                     raise FollowError(f"data/face/follow.csv: FAPs {a.number} and {b.number} disagree in direction "
                                       f"with the rest of their group")
@@ -84,19 +88,21 @@ class Follow:
             for k in range(len(cols)):  # Floyd-Warshall: the limit between any two is the tightest chain
                 A = np.minimum(A, A[:, k:k + 1] + A[k:k + 1, :])
             A = A + np.where(np.eye(len(cols), dtype=bool), np.inf, 0.0)  # a point does not pull itself
-            self.groups.append((np.array(cols), sign, A))
+            # 'forward': only a move along the first FAP's vector drags (a raised brow lifts its neighbours; a
+            # lowered one does not pull them down, which would crowd the lid skin sooner)
+            self.groups.append((np.array(cols), sign, A, forward_only))
         self.columns = np.unique(np.concatenate([g[0] for g in self.groups])) if self.groups else np.zeros(0, int)
 
     def __call__(self, V: np.ndarray) -> np.ndarray:
         """(N, 66) values -> the values with every linked neighbour carried along (a new array when anything
         changes, else ``V`` itself)."""
         out = None
-        for cols, sign, A in self.groups:
+        for cols, sign, A, forward_only in self.groups:
             d = V[:, cols] * sign  # displacement along the group's axis, in the FAPs' unit
             up = np.max(np.maximum(d, 0.0)[:, :, None] - A[None], axis=1)  # the highest pull up on each
             down = np.min(np.minimum(d, 0.0)[:, None, :] + A[None], axis=2)  # the lowest pull down on each
             raise_ = np.maximum(0.0, up - np.maximum(d, 0.0))
-            lower = np.maximum(0.0, np.minimum(d, 0.0) - down)
+            lower = np.zeros_like(d) if forward_only else np.maximum(0.0, np.minimum(d, 0.0) - down)
             moved = (raise_ > 0) | (lower > 0)
             if not moved.any():
                 continue

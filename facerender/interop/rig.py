@@ -16,11 +16,15 @@ from .. import domains, faps
 from ..errors import FacerenderError
 
 REFERENCE = 1024  # FAP value at morph weight 1: the feature point moves one FAPU distance (e.g. MNS0)
-STEP = 100  # FAP units of the finite differences that measure a field (exact for a linear field)
+STEP = 100  # FAP units of the finite differences that measure a field (exact for a linear field) ...
+STEP_LINKED = 5  # ... and for linked lip and brow points: small, so a probe stays inside the dead zones
+# of deform's dead-zone coupling (data/face/follow.csv)
 LINEAR_TOL = 1e-9  # metres: a field is linear when its differences agree this closely
 # lips held apart while the fields are measured, so the lip-contact step never fires
 OPEN_LIPS = {"lower_t_midlip": -200, "lower_t_lip_lm": -200, "lower_t_lip_rm": -200,
-             "raise_b_midlip": -200, "raise_b_lip_lm": -200, "raise_b_lip_rm": -200}
+             "raise_b_midlip": -200, "raise_b_lip_lm": -200, "raise_b_lip_rm": -200,
+             "lower_t_midlip_o": -200, "lower_t_lip_lm_o": -200, "lower_t_lip_rm_o": -200,
+             "raise_b_midlip_o": -200, "raise_b_lip_lm_o": -200, "raise_b_lip_rm_o": -200}
 JOINTS = ("root", "head", "jaw", "eye_l", "eye_r")
 PARENT = {"root": None, "head": "root", "jaw": "head", "eye_l": "head", "eye_r": "head"}
 JOINT_FAPS = {"head": ("head_pitch", "head_yaw", "head_roll"), "jaw": ("open_jaw",),
@@ -110,8 +114,12 @@ class Rig:
         return names
 
     def weights(self, values) -> np.ndarray:
-        """(N, 66) FAP values -> (N, T) morph weights."""
-        V = np.atleast_2d(np.asarray(values, dtype=np.float64))
+        """(N, 66) FAP values -> (N, T) morph weights, after deform's own dead-zone coupling of linked lip
+        and brow points (a point moved far from its neighbour drags it: face/follow.py), so the exported
+        weights move the mesh as deform does."""
+        from ..face.deform import deformer
+
+        V = deformer(self.model).follow(np.atleast_2d(np.asarray(values, dtype=np.float64)))
         parts = [V[:, list(self.linear)] / REFERENCE]
         parts += [b.weights(V[:, b.fap]) for b in self.baked]
         return np.concatenate(parts, axis=1)
@@ -162,11 +170,15 @@ def build_rig(model) -> Rig:
     joint_cols = {faps.index(n) for names in JOINT_FAPS.values() for n in names}
     active = [i for i in range(faps.N_FAPS) if i not in joint_cols and (i + faps.FIRST_FAP) not in model.disabled]
     base = _vec(OPEN_LIPS)
+    from ..face.deform import deformer
+
+    step = np.full(faps.N_FAPS, float(STEP))
+    step[deformer(model).follow.columns] = STEP_LINKED
     frames = [base]
     for i in active:
         for k in (1, -1, 2):
             f = base.copy()
-            f[i] += k * STEP
+            f[i] += k * step[i]
             frames.append(f)
     D = _deform(model, np.array(frames))
     ref = D[0]
@@ -177,7 +189,7 @@ def build_rig(model) -> Rig:
             continue  # the FAP moves nothing on this model
         if np.max(np.abs(plus + minus)) <= LINEAR_TOL and np.max(np.abs(twice - 2 * plus)) <= LINEAR_TOL:
             linear.append(i)
-            lin_targets.append((plus - minus) * (REFERENCE / (2 * STEP)))
+            lin_targets.append((plus - minus) * (REFERENCE / (2 * step[i])))
         else:
             nonlinear.append(i)
     human = domains.get("human")
