@@ -364,6 +364,8 @@ class Deformer:
             ids, j, d = self.lip_push[name]
             # the push fades over LIP_PUSH_RADIUS, or over LIP_PUSH_SPREAD times itself when that is longer
             rad = np.minimum(np.maximum(LIP_PUSH_RADIUS, LIP_PUSH_SPREAD * np.max(push, axis=1)), LIP_PUSH_REACH)
+            near = d < rad.max()  # only the vertices some frame's push reaches (usually those within 10 mm)
+            ids, j, d = ids[near], j[near], d[near]
             g = raised_cosine(d[None, :] / rad[:, None])
             out[:, ids, 1] += sign * push[:, j] * g
 
