@@ -105,12 +105,15 @@ def child_env(pythonpath: str, mode: str, cache_dir: str) -> dict[str, str]:
 
 def timed(cmd: list[str], env: dict[str, str], cwd: str) -> tuple[float, float, str, str]:
     """(wall s, CPU s, stdout, stderr) of one whole process, CPU from wait4 on it alone."""
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, env=env, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    # Read both pipes to the end, then reap with wait4 to get this child's own rusage.
-    out = proc.stdout.read()
-    err = proc.stderr.read()
-    _, status, usage = os.wait4(proc.pid, 0)
+    # Output goes to files, not pipes (a child filling one pipe while we read the other would hang), then
+    # the child is reaped with wait4 to get its own rusage.
+    with tempfile.TemporaryFile() as fout, tempfile.TemporaryFile() as ferr:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, env=env, cwd=cwd, stdout=fout, stderr=ferr)
+        _, status, usage = os.wait4(proc.pid, 0)
+        fout.seek(0)
+        ferr.seek(0)
+        out, err = fout.read(), ferr.read()
     proc.returncode = os.waitstatus_to_exitcode(status)
     wall = time.perf_counter() - t0
     if proc.returncode != 0:

@@ -385,15 +385,25 @@ class _SceneTree:
 
     def __init__(self) -> None:
         self._parent: dict = {}  # node -> its parent (the one successor), or None for a root
+        self._children: dict = {}  # node -> the set of nodes whose parent it is (so removal is not a scan)
+
+    def __reduce__(self):
+        # Unpickled as whatever DiGraph pyrender.scene has in the loading process (networkx's own there,
+        # when pyrender was imported plainly), with the same nodes and edges.
+        return _scene_graph_from, (dict(self._parent),)
 
     def add_node(self, node) -> None:
-        self._parent.setdefault(node, None)
+        if node not in self._parent:
+            self._parent[node] = None
+            self._children.setdefault(node, set())
 
     def add_edge(self, node, parent) -> None:
         if self._parent.get(node) not in (None, parent):  # a second successor: beyond a tree, use networkx's
             raise NotImplementedError("a pyrender scene node has one parent")
+        self.add_node(node)
         self.add_node(parent)
         self._parent[node] = parent
+        self._children[parent].add(node)
 
     def __contains__(self, node) -> bool:
         return node in self._parent
@@ -407,10 +417,11 @@ class _SceneTree:
     def remove_node(self, node) -> None:
         if node not in self._parent:
             raise _real_networkx().NetworkXError(f"The node {node} is not in the digraph.")
-        del self._parent[node]
-        for child, parent in self._parent.items():  # edges into it go too, as in networkx
-            if parent == node:
-                self._parent[child] = None
+        parent = self._parent.pop(node)
+        if parent is not None:
+            self._children[parent].discard(node)
+        for child in self._children.pop(node, ()):  # edges into it go too, as in networkx
+            self._parent[child] = None
 
     def path(self, source, target) -> list:
         """The path from ``source`` up to ``target`` (networkx's shortest path in a tree)."""
@@ -427,6 +438,33 @@ class _SceneTree:
                 raise _real_networkx().NetworkXNoPath(f"No path between {source} and {target}.")
             path.append(node)
         return path
+
+
+def _scene_graph_from(parent: dict):
+    """A pickled scene tree rebuilt as the DiGraph class pyrender.scene uses in this process."""
+    import pyrender.scene
+
+    graph = pyrender.scene.nx.DiGraph()
+    for node in parent:
+        graph.add_node(node)
+    for node, up in parent.items():
+        if up is not None:
+            graph.add_edge(node, up)
+    return graph
+
+
+def _pyrender_uses_only_known_graph_calls(spec) -> bool:
+    """True when this pyrender's scene.py calls nothing of networkx and its graph beyond SCENE_GRAPH_NAMES (read
+    from its source, ~1 ms): otherwise a newer pyrender keeps the real networkx."""
+    import re
+
+    try:
+        text = Path(spec.submodule_search_locations[0], "scene.py").read_text(encoding="utf-8")
+    except (OSError, IndexError, TypeError):
+        return False
+    used_nx = set(re.findall(r"\bnx\.(\w+)", text))
+    used_graph = set(re.findall(r"_digraph\.(\w+)", text))
+    return bool(used_nx) and used_nx <= set(SCENE_GRAPH_NAMES["nx"]) and used_graph <= set(SCENE_GRAPH_NAMES["graph"])
 
 
 class _SceneGraphs(types.ModuleType):
@@ -457,6 +495,9 @@ class _NetworkxStandIn(_DeferredModule):
 
 def _place_networkx_stand_in() -> _NetworkxStandIn | None:
     if "networkx" in sys.modules:
+        return None
+    pyrender_spec = importlib.util.find_spec("pyrender")
+    if pyrender_spec is None or not _pyrender_uses_only_known_graph_calls(pyrender_spec):
         return None
     spec = importlib.util.find_spec("networkx")
     if spec is None or not spec.submodule_search_locations:

@@ -10,6 +10,7 @@ import csv
 import difflib
 import io
 import re
+import threading
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
@@ -39,6 +40,9 @@ class Expression:
 Entry = Union[Expression, Definition]
 
 
+_PARSE_LOCK = threading.Lock()
+
+
 class _Pending:
     """An entry of the packaged library read but not parsed yet: it is parsed the first time it is looked up,
     so a sentence pays only for the names it uses (one word of 60 for ``render joy``). Copies of a library
@@ -52,10 +56,14 @@ class _Pending:
         self._entry: Entry | None = None
 
     def resolve(self) -> Entry:
-        if self._entry is None:
-            self._entry = self._make()
-            self._make = None
-        return self._entry
+        entry = self._entry
+        if entry is None:
+            with _PARSE_LOCK:  # two threads looking up one word parse it once (and never see _make gone)
+                if self._entry is None:
+                    self._entry = self._make()
+                    self._make = None
+                entry = self._entry
+        return entry
 
 
 def _resolved(entry):

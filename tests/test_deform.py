@@ -133,8 +133,9 @@ def test_shapes_batches_and_purity(model):
     batch = deform(model, s)
     assert batch.shape == (3,) + v0.shape
     for k in range(3):
-        # BLAS may sum a batch's product in another order than one frame's: 1e-10 m apart (float32 fields)
-        np.testing.assert_allclose(deform(model, s[k]), batch[k], rtol=0, atol=1e-9)
+        # BLAS may sum a batch's product in another order than one frame's (float32 fields): joy differs by
+        # 1.9e-9 m between the two ways; 1e-8 m (0.01 um) still catches a frame deformed differently
+        np.testing.assert_allclose(deform(model, s[k]), batch[k], rtol=0, atol=1e-8)
     assert np.array_equal(batch[0], v0)  # a frame whose FAPs are all 0 is the neutral face, bit for bit
     assert np.array_equal(s, keep) and np.array_equal(model.vertices, v0)
     with pytest.raises(DeformError, match="shape"):

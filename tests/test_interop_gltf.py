@@ -76,9 +76,10 @@ def test_morph_weights_reproduce_deform_on_the_translational_part(glb, model, tr
     posed = gltf.posed_vertices(path)  # re-imported with pygltflib: default weights, joints at rest
     err = np.max(np.linalg.norm(posed - deform(model, translational), axis=1))
     assert err <= TOL, f"{err:.3g} m"
-    # ... and the tolerance sees a real change: one FAP unit more on one FAP is far outside it
+    # ... and the tolerance sees a real change: one FAP unit more on one FAP is far outside it (a brow FAP:
+    # a linked lip FAP of this random state may share its unit with an opposite-pulling twin, face/follow.py)
     moved = translational.copy()
-    moved[faps.index("raise_l_cornerlip")] += 1
+    moved[faps.index("raise_l_i_eyebrow")] += 1
     assert np.max(np.linalg.norm(posed - deform(model, moved), axis=1)) > 10 * TOL
 
 

@@ -143,3 +143,46 @@ def test_pyrender_uses_only_the_scene_graph_calls_facerender_provides():
     assert used_graph and used_graph <= set(SCENE_GRAPH_NAMES["graph"]), used_graph
     assert all(callable(getattr(_SceneGraphs, n, None)) for n in SCENE_GRAPH_NAMES["nx"])
     assert all(callable(getattr(_SceneTree, n, None)) for n in SCENE_GRAPH_NAMES["graph"])
+
+
+def test_the_scene_tree_pickles_as_a_scene_graph_and_removes_in_linear_time():
+    """A scene pickled here unpickles as the DiGraph of the loading process's pyrender.scene (networkx's own
+    where pyrender was imported plainly); removing a node re-roots its children without scanning the tree."""
+    import pickle
+
+    from facerender.backends import _SceneTree, _scene_graph_from
+
+    tree = _SceneTree()
+    for k in range(5):
+        tree.add_node(k)
+    tree.add_edge(1, 0)
+    tree.add_edge(2, 1)
+    tree.add_edge(3, 1)
+    again = pickle.loads(pickle.dumps(tree))
+    assert type(again).__name__ in ("_SceneTree", "DiGraph")
+    assert sorted(again.neighbors(2)) == [1] and sorted(again.neighbors(0)) == []
+    tree.remove_node(1)
+    assert list(tree.neighbors(2)) == [] and list(tree.neighbors(3)) == [] and 1 not in tree
+    assert not tree._children.get(0)  # the removed node's own edge went too
+    # in a process that imported pyrender plainly, the pickle is networkx's DiGraph with the same edges
+    code = ("import pickle, sys, pyrender; g = pickle.loads(sys.stdin.buffer.read()); "
+            "print(type(g).__module__.split('.')[0], sorted(g.neighbors(2)), sorted(g.neighbors(0)))")
+    out = subprocess.run([sys.executable, "-c", code], input=pickle.dumps(again), capture_output=True, check=True)
+    assert out.stdout.decode().split() == ["networkx", "[1]", "[]"], out.stderr.decode()
+
+
+def test_a_pyrender_whose_scene_calls_more_keeps_the_real_networkx(tmp_path):
+    """The source check runs when facerender imports pyrender, not only in this suite: a scene.py that
+    calls a graph method the tree lacks is left with networkx."""
+    from types import SimpleNamespace
+
+    from facerender.backends import _pyrender_uses_only_known_graph_calls
+
+    import pyrender
+
+    real = SimpleNamespace(submodule_search_locations=[str(Path(pyrender.__file__).parent)])
+    assert _pyrender_uses_only_known_graph_calls(real)
+    (tmp_path / "scene.py").write_text("import networkx as nx\ng = nx.DiGraph()\ng._digraph = g\n"
+                                       "self._digraph.predecessors(n)\nnx.shortest_path(g, 1, 2)\n")
+    assert not _pyrender_uses_only_known_graph_calls(SimpleNamespace(submodule_search_locations=[str(tmp_path)]))
+    assert not _pyrender_uses_only_known_graph_calls(SimpleNamespace(submodule_search_locations=[str(tmp_path / "x")]))

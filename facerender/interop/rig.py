@@ -17,7 +17,7 @@ from ..errors import FacerenderError
 
 REFERENCE = 1024  # FAP value at morph weight 1: the feature point moves one FAPU distance (e.g. MNS0)
 STEP = 100  # FAP units of the finite differences that measure a field (exact for a linear field) ...
-STEP_LINKED = 5  # ... and for linked lip and brow points: small, so a probe stays inside the dead zones
+STEP_LINKED = 5  # ... and for linked lip points: small, so a probe stays inside the dead zones
 # of deform's dead-zone coupling (data/face/follow.csv)
 LINEAR_TOL = 1e-9  # metres: a field is linear when its differences agree this closely
 # lips held apart while the fields are measured, so the lip-contact step never fires
@@ -115,7 +115,7 @@ class Rig:
 
     def weights(self, values) -> np.ndarray:
         """(N, 66) FAP values -> (N, T) morph weights, after deform's own dead-zone coupling of linked lip
-        and brow points (a point moved far from its neighbour drags it: face/follow.py), so the exported
+        points (a point moved far from its neighbour drags it: face/follow.py), so the exported
         weights move the mesh as deform does."""
         from ..face.deform import deformer
 
