@@ -1,24 +1,33 @@
 """facerender studio's live preview: updates per second while a slider is dragged, at 384 px.
 
-Three numbers, measured in one run on this machine:
-  1. the floor: the renderer alone (deform + render + fast PNG) of a changing state in this process;
+Measured in one run on this machine, each way of drawing a drag preview against the others:
+  draft  what the page asks for while a slider moves now: data/studio.json's draft (the lightest level of
+         detail, no MSAA, JPEG);
+  auto   what it asked for before: the lighter render mesh chosen by size (medium at 384 px), 4x MSAA, fast PNG;
+  full   the CLI's picture (full mesh, 4x MSAA), as a fast PNG (the page shows the CLI's PNG on release).
+Three numbers for each:
+  1. the renderer alone (deform + draw + read back + encode) of a changing state in this process, with its
+     CPU time per frame (llvmpipe's threads included);
   2. HTTP: a client that behaves as the page does (two requests in flight: one drawing, the newest slider
-     value waiting on the server, which supersedes a stale one) while "drag events" arrive at 60 Hz; updates/s, request latency, and how stale the shown
-     value is when the drag stops (a backlog would show here);
+     value waiting on the server, which supersedes a stale one) while "drag events" arrive at 60 Hz;
+     updates/s, request latency, how stale the shown value is when the drag stops (a backlog would show
+     here), and the server's CPU time per update;
   3. the browser (when Playwright and chromium are present): a real mouse drag over the open_jaw slider
-     of the page, counting the previews the page shows, and the time from the end of the drag until the
-     last value is on screen.
-The issue's target: >= 10 updates/s at 384 px.
+     of the page, counting the previews the page shows; the time from the end of the drag until the
+     full-quality picture is on screen; CPU seconds of the server, of chromium and of the driver
+     (Playwright's node process and this one) per second of drag.
+The load average is printed before and after (2 cores shared with other jobs). The issue's target:
+>= 10 updates/s at 384 px, in the real browser drag.
 
-    python benchmarks/bench_studio.py [--seconds 6] [--size 384] [--no-browser]
+    python benchmarks/bench_studio.py [--seconds 6] [--size 384] [--modes draft,auto] [--no-browser]
 """
 from __future__ import annotations
 
 import argparse
 import io
 import json
+import math
 import os
-import shutil
 import statistics
 import sys
 import tempfile
@@ -29,31 +38,83 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+MODES = ("draft", "auto", "full")
 
 
-def floor(size: int, seconds: float, detail: str = "full") -> float:
-    """Frames/s of the bare renderer (with the preview's PNG encoding) for a changing open_jaw."""
-    import numpy as np
-    from PIL import Image
+def request_for(mode: str) -> dict:
+    """The preview request fields a drag sends in ``mode``."""
+    return {"quality": "draft"} if mode == "draft" else {"detail": mode}
 
+
+def floor(size: int, seconds: float, mode: str) -> dict:
+    """Frames/s and CPU ms per frame of the bare renderer, encoding as the studio does, for a changing open_jaw."""
     from facerender.language import evaluate
     from facerender.render import Renderer
+    from facerender.studio import session as ses
 
+    quality, how = ses.preview_quality(request_for(mode))
+    encode = (lambda im: ses.encode_preview(im, "draft")) if quality == "draft" else _fast_png
     r = Renderer()
     try:
         base = evaluate("smile").values.copy()
-        r.render(base, size=size, detail=detail)
-        n, t0 = 0, time.perf_counter()
+        r.render(base, size=size, **how)
+        n, t0, c0 = 0, time.perf_counter(), time.process_time()
         while time.perf_counter() - t0 < seconds:
             v = base.copy()
             v[0] = (n * 37) % 1000
-            Image.fromarray(r.render(v, size=size, detail=detail)).save(io.BytesIO(), format="PNG", compress_level=1)
+            encode(r.render(v, size=size, **how))
             n += 1
-        return n / (time.perf_counter() - t0)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        return {"fps": n / wall, "cpu_ms": 1000 * cpu / n}
     finally:
         r.close()
+
+
+def _fast_png(image) -> bytes:
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(image).save(buf, format="PNG", compress_level=1)
+    return buf.getvalue()
+
+
+# -- CPU time of this process tree (the studio server, chromium, Playwright's driver) ------------------------
+
+
+def cpu_snapshot() -> dict[int, tuple[str, float]]:
+    """{pid: (group, CPU seconds so far)} for this process and its descendants."""
+    import psutil
+
+    me = psutil.Process()
+    out = {}
+    for p in [me] + me.children(recursive=True):
+        try:
+            cmd = p.cmdline()
+            t = p.cpu_times()
+        except psutil.Error:
+            continue
+        line = " ".join(cmd)
+        if "facerender" in line and "studio" in cmd:
+            group = "server"
+        elif cmd and "chrom" in Path(cmd[0]).name:
+            group = "chromium"
+        else:
+            group = "driver"  # this python and Playwright's node process
+        out[p.pid] = (group, t.user + t.system)
+    return out
+
+
+def cpu_between(a: dict, b: dict) -> dict[str, float]:
+    """CPU seconds per group spent between two snapshots (a process born in between counts from zero)."""
+    out = {"server": 0.0, "chromium": 0.0, "driver": 0.0}
+    for pid, (group, t) in b.items():
+        out[group] += t - a.get(pid, (group, 0.0))[1]
+    return out
+
+
+def _server_previews(url: str) -> int:
+    with urllib.request.urlopen(url + "api/stats", timeout=30) as resp:
+        return json.loads(resp.read())["previews"]
 
 
 def _post(url: str, body: dict) -> int:
@@ -67,12 +128,12 @@ def _post(url: str, body: dict) -> int:
         return e.code
 
 
-def http_drag(url: str, size: int, seconds: float, detail: str = "auto") -> dict:
-    """A page-like client: drag events at 60 Hz, at most one preview in flight, the newest waiting; the
-    page asks for ``detail`` "auto" while a slider is dragged (``full`` shows the full mesh's rate)."""
+def http_drag(url: str, size: int, seconds: float, mode: str) -> dict:
+    """A page-like client: drag events at 60 Hz, at most one preview in flight, the newest waiting."""
     latest = {"v": 0, "seq": 0}
     done = threading.Event()
     shown: list[tuple[float, int, float]] = []  # (time shown, seq shown, request latency)
+    extra = request_for(mode)
 
     def drag() -> None:
         t0 = time.perf_counter()
@@ -99,7 +160,7 @@ def http_drag(url: str, size: int, seconds: float, detail: str = "auto") -> dict
                 continue
             t = time.perf_counter()
             status = _post(url, {"sentence": f"{{open_jaw: {v}}} & (smile)", "size": size, "client": "bench",
-                                 "detail": detail})
+                                 **extra})
             if status == 200:
                 with lock:
                     if not shown or seq > shown[-1][1]:
@@ -107,6 +168,7 @@ def http_drag(url: str, size: int, seconds: float, detail: str = "auto") -> dict
 
     d = threading.Thread(target=drag)
     clients = [threading.Thread(target=client) for _ in range(2)]
+    served0, cpu0 = _server_previews(url), cpu_snapshot()
     start = time.perf_counter()
     d.start()
     for c in clients:
@@ -114,96 +176,131 @@ def http_drag(url: str, size: int, seconds: float, detail: str = "auto") -> dict
     d.join()
     for c in clients:
         c.join()
+    cpu = cpu_between(cpu0, cpu_snapshot())
+    served = _server_previews(url) - served0
     end_of_drag = start + seconds
     during = [s for s in shown if s[0] <= end_of_drag]
     last = shown[-1]
     return {"updates_per_s": len(during) / seconds,
             "latency_ms_median": 1000 * statistics.median(s[2] for s in shown),
             "settle_ms_after_release": 1000 * (last[0] - end_of_drag),
-            "last_shown_is_last_value": last[1] == latest["seq"]}
+            "last_shown_is_last_value": last[1] == latest["seq"],
+            "server_cpu_ms_per_update": 1000 * cpu["server"] / max(served, 1)}
 
 
-def browser_drag(url: str, size: int, seconds: float) -> dict | None:
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        return None
-    chromium = os.environ.get("FACERENDER_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
-    if not Path(chromium).exists():
-        return None
-    with sync_playwright() as pw, tempfile.TemporaryDirectory() as profile:
-        ctx = pw.chromium.launch_persistent_context(profile, executable_path=chromium, args=CHROMIUM_ARGS,
-                                                    headless=True, bypass_csp=True,
-                                                    viewport={"width": 1400, "height": 1000})
-        try:
-            page = ctx.new_page()
-            page.goto(url)
-            page.wait_for_selector("body[data-ready='1']", timeout=60_000)
-            page.select_option("#size", str(size))
-            page.fill("#sentence", "smile")
-            page.wait_for_function("n => document.querySelector('#preview').naturalWidth === n "
-                                   "&& document.querySelector('#preview').dataset.sentence === 'smile'", arg=size)
-            box = page.locator("#sliders input[data-fap=open_jaw]").bounding_box()
-            y = box["y"] + box["height"] / 2
-            page.mouse.move(box["x"] + 2, y)
-            page.mouse.down()
-            before = page.evaluate("window.studio.stats.previews")
-            t0 = time.perf_counter()
-            k = 0
-            while time.perf_counter() - t0 < seconds:
-                k += 1
-                frac = 0.5 - 0.5 * __import__("math").cos(k / 40)  # back and forth across a quarter
-                page.mouse.move(box["x"] + 2 + frac * 0.25 * box["width"], y)
-                time.sleep(1 / 60)
-            during = page.evaluate("window.studio.stats.previews") - before
-            page.mouse.up()
-            t_release = time.perf_counter()
-            final = page.input_value("#sentence")
-            page.wait_for_function("s => document.querySelector('#preview').dataset.sentence === s", arg=final,
-                                   timeout=60_000)
-            settle = time.perf_counter() - t_release
-            return {"updates_per_s": during / seconds, "moves": k, "settle_ms_after_release": 1000 * settle}
-        finally:
-            ctx.close()
+def open_page(pw, profile: str, url: str, size: int):
+    """(context, page) of chromium on the studio at ``size`` px with the sentence "smile" shown."""
+    from facerender.studio.launch import CHROMIUM_ARGS, find_chromium
+
+    ctx = pw.chromium.launch_persistent_context(profile, executable_path=find_chromium(), args=list(CHROMIUM_ARGS),
+                                                headless=True, bypass_csp=True,
+                                                viewport={"width": 1400, "height": 1000})
+    page = ctx.new_page()
+    page.goto(url)
+    page.wait_for_selector("body[data-ready='1']", timeout=60_000)
+    page.select_option("#size", str(size))
+    page.fill("#sentence", "smile")
+    page.wait_for_function("n => document.querySelector('#preview').naturalWidth === n "
+                           "&& document.querySelector('#preview').dataset.sentence === 'smile'", arg=size)
+    return ctx, page
+
+
+def browser_drag(page, url: str, seconds: float, mode: str) -> dict:
+    """A real mouse drag over the open_jaw slider with the page asking for ``mode`` while it moves."""
+    page.evaluate("req => { window.studio.drag = req; }", request_for(mode))
+    box = page.locator("#sliders input[data-fap=open_jaw]").bounding_box()
+    y = box["y"] + box["height"] / 2
+    page.mouse.move(box["x"] + 2, y)
+    page.mouse.down()
+    before = page.evaluate("window.studio.stats.previews")
+    served0, cpu0 = _server_previews(url), cpu_snapshot()
+    t0 = time.perf_counter()
+    k = 0
+    while time.perf_counter() - t0 < seconds:
+        k += 1
+        frac = 0.5 - 0.5 * math.cos(k / 40)  # back and forth across a quarter of the slider
+        page.mouse.move(box["x"] + 2 + frac * 0.25 * box["width"], y)
+        time.sleep(1 / 60)
+    during = page.evaluate("window.studio.stats.previews") - before
+    elapsed = time.perf_counter() - t0
+    cpu = cpu_between(cpu0, cpu_snapshot())
+    served = _server_previews(url) - served0
+    page.mouse.up()
+    t_release = time.perf_counter()
+    final = page.input_value("#sentence")
+    page.wait_for_function("s => { const i = document.querySelector('#preview');"
+                           " return i.dataset.sentence === s && i.dataset.quality === 'full'; }", arg=final,
+                           timeout=60_000)
+    settle = time.perf_counter() - t_release
+    return {"updates_per_s": during / elapsed, "drawn_per_s": served / elapsed, "moves_per_s": k / elapsed, "settle_ms_after_release": 1000 * settle,
+            "cpu_per_s": {g: c / elapsed for g, c in cpu.items()}}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=6.0)
     ap.add_argument("--size", type=int, default=384)
+    ap.add_argument("--modes", default="draft,auto", help="drag modes compared (draft, auto, full)")
     ap.add_argument("--no-browser", action="store_true")
     args = ap.parse_args()
+    modes = [m.strip() for m in args.modes.split(",") if m.strip()]
+    if any(m not in MODES for m in modes):
+        ap.error(f"--modes: choose among {', '.join(MODES)}")
+    from facerender.studio.launch import find_chromium, running_studio
 
-    from facerender.studio.launch import running_studio
-
-    before = {d: floor(args.size, args.seconds / 2, d) for d in ("full", "auto")}
+    load0 = os.getloadavg()
+    floor_modes = list(dict.fromkeys(modes + ["full"]))
+    before = {m: floor(args.size, args.seconds / 2, m) for m in floor_modes}
+    http, browser = {}, {}
     with running_studio() as url:
-        for d in ("full", "auto"):  # first frame at this size, each render mesh
-            _post(url, {"sentence": "smile", "size": args.size, "client": "warm", "detail": d})
-        h = http_drag(url, args.size, args.seconds, "auto")
-        hf = http_drag(url, args.size, args.seconds, "full")
-        b = None if args.no_browser else browser_drag(url, args.size, args.seconds)
-    after = {d: floor(args.size, args.seconds / 2, d) for d in ("full", "auto")}  # the machine is shared
-    base = {d: (before[d] + after[d]) / 2 for d in before}
-    print(f"load average {os.getloadavg()[0]:.2f} (2 cores shared)")
-    for d in ("full", "auto"):
-        print(f"renderer alone, {args.size} px, --detail {d}, changing state + fast PNG: {base[d]:.1f} frames/s "
-              f"({before[d]:.1f} before, {after[d]:.1f} after the studio runs)")
-    for name, x, d in (("HTTP drag as the page (detail auto while dragging)", h, "auto"),
-                       ("HTTP drag with the full mesh", hf, "full")):
-        print(f"{name} (60 Hz events): {x['updates_per_s']:.1f} updates/s "
-              f"({x['updates_per_s'] / base[d]:.2f} x the renderer alone), median request {x['latency_ms_median']:.0f} ms, "
+        for m in floor_modes:  # first frame at this size, each render mesh
+            _post(url, {"sentence": "smile", "size": args.size, "client": "warm", **request_for(m)})
+        for m in modes:
+            http[m] = http_drag(url, args.size, args.seconds, m)
+        if not args.no_browser and find_chromium() is not None:
+            try:
+                from playwright.sync_api import sync_playwright
+            except ImportError:
+                sync_playwright = None
+            if sync_playwright is not None:
+                with sync_playwright() as pw, tempfile.TemporaryDirectory() as profile:
+                    ctx, page = open_page(pw, profile, url, args.size)
+                    try:
+                        for m in modes:
+                            browser[m] = browser_drag(page, url, args.seconds, m)
+                    finally:
+                        ctx.close()
+    after = {m: floor(args.size, args.seconds / 2, m) for m in floor_modes}  # the machine is shared
+    load1 = os.getloadavg()
+
+    print(f"load average {load0[0]:.2f} at the start, {load1[0]:.2f} at the end (1 min; 2 cores shared); "
+          f"{args.size} px, {args.seconds:g} s per drag")
+    base = {}
+    for m in floor_modes:
+        b, a = before[m], after[m]
+        base[m] = (b["fps"] + a["fps"]) / 2
+        print(f"renderer alone, {m:5s}: {base[m]:5.1f} frames/s ({b['fps']:.1f} before, {a['fps']:.1f} after the studio "
+              f"runs), CPU {(b['cpu_ms'] + a['cpu_ms']) / 2:.0f} ms/frame")
+    for m in modes:
+        x = http[m]
+        print(f"HTTP drag as the page, {m:5s} (60 Hz events): {x['updates_per_s']:5.1f} updates/s "
+              f"({x['updates_per_s'] / base[m]:.2f} x the renderer alone), median request {x['latency_ms_median']:.0f} ms, "
               f"last value on screen {x['settle_ms_after_release']:.0f} ms after release "
-              f"({'newest' if x['last_shown_is_last_value'] else 'STALE'} value)")
-    if b is None:
+              f"({'newest' if x['last_shown_is_last_value'] else 'STALE'} value), server CPU "
+              f"{x['server_cpu_ms_per_update']:.0f} ms/update")
+    if not browser:
         print("browser drag: skipped (no Playwright/chromium, or --no-browser)")
-    else:
-        print(f"browser drag (real mouse on the open_jaw slider, {b['moves'] / args.seconds:.0f} moves/s; the page "
-              f"asks for detail auto while dragging, full on release): {b['updates_per_s']:.1f} previews/s "
-              f"({b['updates_per_s'] / base['auto']:.2f} x the renderer alone), last value on screen "
-              f"{b['settle_ms_after_release']:.0f} ms after release")
-    target = min(h["updates_per_s"], b["updates_per_s"] if b else h["updates_per_s"])
-    print(f"target >= 10 updates/s at {args.size} px: {'met' if target >= 10 else 'NOT met'} ({target:.1f})")
+    for m, b in browser.items():
+        c = b["cpu_per_s"]
+        print(f"chromium drag, {m:5s} (real mouse on the open_jaw slider, {b['moves_per_s']:.0f} moves/s): "
+              f"{b['updates_per_s']:5.1f} previews/s ({b['updates_per_s'] / base[m]:.2f} x the renderer alone), "
+              f"full picture on screen {b['settle_ms_after_release']:.0f} ms after release; CPU s per s of drag: "
+              f"server {c['server']:.2f}, chromium {c['chromium']:.2f}, driver {c['driver']:.2f}")
+    page_mode = modes[0]
+    target = browser[page_mode]["updates_per_s"] if page_mode in browser else http[page_mode]["updates_per_s"]
+    where = "chromium drag" if page_mode in browser else "HTTP drag (no browser)"
+    print(f"target >= 10 updates/s at {args.size} px ({where}, {page_mode}): "
+          f"{'met' if target >= 10 else 'NOT met'} ({target:.1f})")
 
 
 if __name__ == "__main__":

@@ -445,6 +445,60 @@ def _ordered_scene_class(pyrender):
     return OrderedScene
 
 
+MSAA_SAMPLES = 4  # pyrender's own count: every picture the CLI, the goldens and exports make
+
+
+def _sample_counts(GL) -> tuple[int, ...]:
+    """0 and the multisample counts the current context gives colour and depth renderbuffers exactly
+    (llvmpipe: 4 only; it rounds any other count up to 4)."""
+    import ctypes
+
+    counts = None
+    for fmt in (GL.GL_RGBA8, GL.GL_DEPTH_COMPONENT24):
+        try:
+            n = ctypes.c_int(0)
+            GL.glGetInternalformativ(GL.GL_RENDERBUFFER, fmt, GL.GL_NUM_SAMPLE_COUNTS, 1, ctypes.byref(n))
+            got = (ctypes.c_int * max(n.value, 1))()
+            GL.glGetInternalformativ(GL.GL_RENDERBUFFER, fmt, GL.GL_SAMPLES, n.value, got)
+            have = {int(x) for x in got[:n.value]}
+        except Exception:  # noqa: BLE001 - no GL 4.2 query: pyrender's own count is known to work
+            have = {MSAA_SAMPLES}
+        counts = have if counts is None else counts & have
+    return tuple(sorted({0, MSAA_SAMPLES} | (counts or set())))
+
+
+def _sampled_renderer_class(pyrender):
+    """pyrender's Renderer with the multisample count of its offscreen framebuffer in ``samples``.
+
+    pyrender hard-codes 4 samples. With ``samples == 4`` this is pyrender's own framebuffer, untouched;
+    another count re-specifies the storage of its two multisample renderbuffers (colour, depth) after
+    pyrender made them, and changing the count again re-specifies them again. 0 is no multisampling,
+    about twice as fast on llvmpipe (the studio's drag previews; ``Renderer.render(msaa=0)``).
+    """
+
+    class SampledRenderer(pyrender.Renderer):
+        samples = MSAA_SAMPLES
+        _fb_samples = MSAA_SAMPLES  # the count of the framebuffer as pyrender made it or we re-specified it
+
+        def _configure_main_framebuffer(self):
+            super()._configure_main_framebuffer()
+            if self._fb_samples != self.samples:
+                from OpenGL import GL
+
+                w, h = self._main_fb_dims
+                for buffer, fmt in ((self._main_cb_ms, GL.GL_RGBA), (self._main_db_ms, GL.GL_DEPTH_COMPONENT24)):
+                    GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, buffer)
+                    GL.glRenderbufferStorageMultisample(GL.GL_RENDERBUFFER, self.samples, fmt, w, h)
+                GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, 0)
+                self._fb_samples = self.samples
+
+        def _delete_main_framebuffer(self):
+            super()._delete_main_framebuffer()
+            self._fb_samples = MSAA_SAMPLES  # pyrender's next one has its own 4 samples
+
+    return SampledRenderer
+
+
 _LOD_NEEDS = ("region", "region_names", "feature_points", "contours", "vertex_colors", "_cache")
 
 
@@ -531,7 +585,7 @@ class Renderer:
     _renderer = None
 
     def __init__(self, backend: str | None = None, model=None, deform_fn=None, device: str | int | None = None,
-                 detail: str = "full") -> None:
+                 detail: str = "full", msaa: int = MSAA_SAMPLES) -> None:
         self.detail = check_detail(detail)
         self.backend = backends.choose(backend)
         if model is None or isinstance(model, (str, os.PathLike)) or (deform_fn is None and _is_face_model(model)):
@@ -552,6 +606,7 @@ class Renderer:
         self._platform, self.device = backends.create_platform(self.backend, device=device)
         try:
             self._setup(model)
+            self.msaa = self._check_msaa(msaa)
         except BaseException:
             self._release()  # the context and whatever GL objects were made before the failure
             raise
@@ -568,7 +623,7 @@ class Renderer:
         self._gl = GL
         self._flags_rgb = RenderFlags.OFFSCREEN
         self._flags_rgba = RenderFlags.OFFSCREEN | RenderFlags.RGBA
-        self._renderer = pyrender.Renderer(64, 64)
+        self._renderer = _sampled_renderer_class(pyrender)(64, 64)
         self._renderer._program_cache = _StableProgramCache()
 
         neutral = np.asarray(model.vertices, dtype=np.float64)
@@ -606,6 +661,7 @@ class Renderer:
         self._framing: dict[tuple, tuple[np.ndarray, float, float]] = {}
         # Upload the mesh once (pyrender adds it to the context on its first render).
         self._platform.make_current()
+        self.sample_counts = _sample_counts(GL)
         self._renderer._update_context(self._scene, self._flags_rgb)
         full.bind_buffer()
         self.frames_rendered = 0
@@ -622,6 +678,14 @@ class Renderer:
     @_last_values.setter
     def _last_values(self, values) -> None:
         self._active.last_values = values
+
+    def _check_msaa(self, msaa) -> int:
+        """``msaa`` if this context draws exactly that many samples (``sample_counts``), else a ``RenderError``."""
+        counts = self.sample_counts
+        if isinstance(msaa, (bool, np.bool_)) or not isinstance(msaa, (int, np.integer)) or int(msaa) not in counts:
+            raise RenderError(f"msaa must be one of {', '.join(map(str, counts))} samples (0: none) on this "
+                              f"renderer ({self.backend}), not {msaa!r}")
+        return int(msaa)
 
     def level(self, size: int | str | tuple[int, int] = 512, detail: str | None = None) -> str:
         """The render mesh used at ``size`` with ``detail`` (default: the renderer's): "full" or a level name."""
@@ -700,11 +764,13 @@ class Renderer:
             self._scene.set_pose(node, lpose)
 
     def render(self, state: Any, size: int | str | tuple[int, int] = 512, view: str | View = "front",
-               background: str | tuple = "white", detail: str | None = None) -> np.ndarray:
+               background: str | tuple = "white", detail: str | None = None, msaa: int | None = None) -> np.ndarray:
         """An (H, W, 3) uint8 image of ``state``, or (H, W, 4) straight-alpha RGBA if ``background`` is transparent.
 
-        ``detail`` ("full", "auto" or a level of ``data/lod.json``; default the renderer's) picks the render mesh."""
+        ``detail`` ("full", "auto" or a level of ``data/lod.json``; default the renderer's) picks the render mesh;
+        ``msaa`` the multisample count (default the renderer's, 4 unless told: every CLI picture; 0 is a draft)."""
         self._check_thread()
+        samples = self.msaa if msaa is None else self._check_msaa(msaa)
         width, height = parse_size(size)
         v = get_view(view)
         rgb, transparent = parse_background(background)
@@ -714,13 +780,15 @@ class Renderer:
         if self._last_values is None or not np.array_equal(values, self._last_values):
             self._upload(np.asarray(self._deform(self.model, values), dtype=np.float64))
             self._last_values = values.copy()
-        return self._draw(v, width, height, rgb, transparent)
+        return self._draw(v, width, height, rgb, transparent, samples)
 
     def render_vertices(self, vertices: np.ndarray, size=512, view="front", background="white",
-                        normals: np.ndarray | None = None, detail: str | None = None) -> np.ndarray:
+                        normals: np.ndarray | None = None, detail: str | None = None,
+                        msaa: int | None = None) -> np.ndarray:
         """Render already deformed (V, 3) vertices (for callers that deform in batches); ``normals``, if given,
         must be ``self.normals_for(vertices, size, detail)`` computed by the caller (e.g. on another thread)."""
         self._check_thread()
+        samples = self.msaa if msaa is None else self._check_msaa(msaa)
         width, height = parse_size(size)
         v = get_view(view)
         rgb, transparent = parse_background(background)
@@ -728,7 +796,7 @@ class Renderer:
         self._activate(self._mesh_for(self.detail if detail is None else check_detail(detail), width, height))
         self._upload(np.asarray(vertices, dtype=np.float64), normals)
         self._last_values = None
-        return self._draw(v, width, height, rgb, transparent)
+        return self._draw(v, width, height, rgb, transparent, samples)
 
     def normals_function(self, size=512, detail: str | None = None):
         """(function full-model vertices (V, 3) -> normals of the render mesh used at ``size``, its name);
@@ -745,8 +813,10 @@ class Renderer:
         for state in states:
             yield self.render(state, **kwargs)
 
-    def _draw(self, view: View, width: int, height: int, rgb: tuple[int, int, int], transparent: bool) -> np.ndarray:
+    def _draw(self, view: View, width: int, height: int, rgb: tuple[int, int, int], transparent: bool,
+              samples: int = MSAA_SAMPLES) -> np.ndarray:
         self._place_camera(view, width, height)
+        self._renderer.samples = samples
         self._renderer.viewport_width = width
         self._renderer.viewport_height = height
         if transparent:
@@ -790,7 +860,7 @@ class Renderer:
             "gl_renderer": gl_string(gl.GL_RENDERER),
             "gl_version": gl_string(gl.GL_VERSION),
             "glsl_version": gl_string(gl.GL_SHADING_LANGUAGE_VERSION),
-            "framebuffer": "offscreen FBO, 4x MSAA, RGBA8 + DEPTH24",
+            "framebuffer": f"offscreen FBO, {self.msaa}x MSAA, RGBA8 + DEPTH24",
             "facerender": version("facerender"),
             "pyrender2": version("pyrender2"),
             "PyOpenGL": version("PyOpenGL"),

@@ -175,16 +175,57 @@ def test_exports_are_the_clis_bytes(url, tmp_path):
     assert status == 200 and anim == (tmp_path / "anim.glb").read_bytes()
 
 
-def test_the_preview_is_the_exports_picture_and_carries_its_values(url):
-    body = {"sentence": "joy", "size": 96, "client": "t-preview"}
+def _preview(url: str, body: dict):
+    """(content type, quality header, values header, bytes) of a preview."""
     req = urllib.request.Request(url + "api/preview", data=json.dumps(body).encode(), method="POST",
                                  headers={"Content-Type": "application/json"})
     with urllib.request.urlopen(req, timeout=120) as r:
-        ctype, preview = r.headers["Content-Type"], r.read()
-        assert json.loads(r.headers["X-Facerender-Values"]) == [int(v) for v in evaluate("joy").values]
+        return (r.headers["Content-Type"], r.headers["X-Facerender-Quality"],
+                json.loads(r.headers["X-Facerender-Values"]), r.read())
+
+
+def test_the_preview_is_the_clis_file_and_carries_its_values(url, tmp_path):
+    body = {"sentence": "joy", "size": 96, "client": "t-preview"}
+    ctype, quality, values, preview = _preview(url, body)
+    assert values == [int(v) for v in evaluate("joy").values]
+    assert ctype == "image/png" and quality == "full"
     _, _, export = post(url, "/api/export/png", body)
-    assert ctype == "image/png"
-    assert np.array_equal(_pixels(preview), _pixels(export))  # lighter PNG compression, same pixels
+    assert preview == export  # the picture the page keeps on screen is the export's (and the CLI's) file
+    out = tmp_path / "cli.png"
+    r = _cli("render", "joy", "-o", str(out), "--size", "96")
+    assert r.returncode == 0, r.stderr
+    assert preview == out.read_bytes()
+
+
+def test_a_draft_preview_is_the_draft_renderers_picture_as_jpeg(url):
+    """A draft (the page's request while a slider moves) is data/studio.json's draft: the lightest level of
+    detail without MSAA, as JPEG; drawn here with the same renderer settings it gives the same bytes."""
+    from facerender.render import Renderer
+    from facerender.studio import session as ses
+
+    sentence = "{open_jaw: 500} & (smile)"
+    values = evaluate(sentence).values
+    body = {"sentence": sentence, "size": 128, "client": "t-draft", "quality": "draft"}
+    ctype, quality, got_values, draft = _preview(url, body)
+    assert ctype == "image/jpeg" and quality == "draft" and got_values == [int(v) for v in values]
+    _, how = ses.preview_quality({"quality": "draft"})
+    from facerender.face import lod
+
+    assert how == {"detail": lod.level_names()[0], "msaa": 0}  # the lightest level, no multisampling
+    r = Renderer()
+    try:
+        mine = r.render(values, size=128, **how)
+        full = r.render(values, size=128)
+        transparent = r.render(values, size=128, background="transparent", **how)
+    finally:
+        r.close()
+    assert draft == ses.encode_preview(mine, "draft")[0]
+    assert not np.array_equal(mine, full)  # really a draft, not the full picture in JPEG
+    assert np.abs(mine.astype(int) - full.astype(int)).mean() < 3  # but the same face
+    assert np.abs(_pixels(draft).astype(int) - mine.astype(int)).mean() < 2  # JPEG at quality 90
+    ctype, quality, _, png = _preview(url, {**body, "background": "transparent"})
+    assert ctype == "image/png" and quality == "draft"  # JPEG has no alpha: a fast PNG
+    assert np.array_equal(_pixels(png), transparent)
 
 
 def test_concurrent_tabs_get_their_own_pictures_uncorrupted(url):
@@ -255,6 +296,9 @@ def test_limits_and_what_the_server_refuses(url):
     ("/api/preview", {"sentence": "joy", "size": [1, 2]}),
     ("/api/preview", {"sentence": "joy", "view": {"yaw": 3}}),
     ("/api/preview", {"sentence": "joy", "background": "url(http://x)"}),
+    ("/api/preview", {"sentence": "joy", "quality": "best"}),
+    ("/api/preview", {"sentence": "joy", "quality": ["draft"]}),
+    ("/api/preview", {"sentence": "joy", "detail": "ultra"}),
     ("/api/export/exe", {"sentence": "joy"}),
     ("/api/export/png", {"sentence": "joy", "size": "1e9"}),
     ("/api/define", {"text": ["a = joy"]}),

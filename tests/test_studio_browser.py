@@ -23,8 +23,7 @@ from facerender.figures import spec
 CI = os.environ.get("CI", "").lower() == "true"
 ROOT = Path(__file__).resolve().parents[1]
 SHOTS = Path(os.environ.get("FACERENDER_STUDIO_SHOTS", ROOT / "studio_screenshots"))
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+from facerender.studio.launch import CHROMIUM_ARGS  # noqa: E402 - the benchmark's flags too
 SIZE = "128"
 
 
@@ -92,7 +91,7 @@ def page(library_file):
     with running_studio("--library", str(library_file)) as url, sync_playwright() as pw, \
             tempfile.TemporaryDirectory(prefix="facerender-chromium-") as profile:
         # a fresh empty profile; bypass_csp lets Playwright's own probes run next to the page's strict CSP
-        ctx = pw.chromium.launch_persistent_context(profile, executable_path=chromium, args=CHROMIUM_ARGS,
+        ctx = pw.chromium.launch_persistent_context(profile, executable_path=chromium, args=list(CHROMIUM_ARGS),
                                                     headless=True, bypass_csp=True, accept_downloads=True,
                                                     viewport={"width": 1400, "height": 1000})
         try:
@@ -114,11 +113,23 @@ def _shot(page, name: str) -> None:
     page.screenshot(path=str(SHOTS / f"{name}.png"), full_page=True)
 
 
-def _wait_preview(page, sentence: str) -> None:
+def _wait_preview(page, sentence: str, quality: str = "full") -> None:
     page.wait_for_function(
-        "([s, size]) => { const i = document.querySelector('#preview');"
-        " return i.dataset.sentence === s && i.naturalWidth === Number(size); }",
-        arg=[sentence, SIZE], timeout=60_000)
+        "([s, size, q]) => { const i = document.querySelector('#preview');"
+        " return i.dataset.sentence === s && i.naturalWidth === Number(size) && i.dataset.quality === q; }",
+        arg=[sentence, SIZE, quality], timeout=60_000)
+
+
+def _shown_bytes(page) -> bytes:
+    """The bytes of the picture the page shows (its blob), as the server sent them."""
+    import base64
+
+    return base64.b64decode(page.evaluate("""async () => {
+        const r = await fetch(document.querySelector('#preview').src);
+        const b = new Uint8Array(await r.arrayBuffer());
+        let s = ''; for (let i = 0; i < b.length; i += 8192) s += String.fromCharCode(...b.subarray(i, i + 8192));
+        return btoa(s);
+    }"""))
 
 
 def _wait_values(page, sentence: str) -> None:
@@ -172,7 +183,7 @@ def test_a_typo_shows_the_clis_caret_error(page):
     assert "did you mean anger" in shown and shown.splitlines()[-1].strip() == "^"
 
 
-def test_dragging_a_slider_writes_a_literal_overlay_and_moves_the_face(page):
+def test_dragging_a_slider_writes_a_literal_overlay_and_moves_the_face(page, tmp_path):
     page.fill("#sentence", "smile")
     _wait_preview(page, "smile")
     before = _picture(page)
@@ -183,14 +194,22 @@ def test_dragging_a_slider_writes_a_literal_overlay_and_moves_the_face(page):
     page.mouse.down()
     for k in range(1, 11):
         page.mouse.move(box["x"] + 3 + k * 0.04 * box["width"], y)
-    page.mouse.up()
     sentence = page.input_value("#sentence")
+    _wait_preview(page, sentence, quality="draft")  # while the slider is held: a draft of the newest value
+    _shot(page, "3-slider-open-jaw-draft")
+    assert _shown_bytes(page)[:3] == b"\xff\xd8\xff"  # a JPEG
+    page.mouse.up()
+    assert page.input_value("#sentence") == sentence
     m = re.fullmatch(r"\{open_jaw: (\d+)\} & \(smile\)", sentence)
     assert m and int(m.group(1)) > 0, sentence
-    _wait_preview(page, sentence)
+    _wait_preview(page, sentence)  # released: the full-quality picture replaces the draft
     _wait_values(page, sentence)
     _shot(page, "3-slider-open-jaw")
     assert _changed(before, _picture(page)) > 0.01
+    out = tmp_path / "cli.png"
+    r = _cli("render", sentence, "-o", str(out), "--size", SIZE)
+    assert r.returncode == 0, r.stderr
+    assert _shown_bytes(page) == out.read_bytes()  # what stays on screen is `facerender render`'s file
     assert _page_values(page) == _cli_values(sentence)
     assert _page_values(page)["open_jaw"] == int(m.group(1))
     assert "MNS, standard range 0 … 4320" in page.locator("#sliders .slider[data-fap=open_jaw]").text_content()

@@ -4,6 +4,8 @@ No server and no GL context: these are the pure parts behind the API.
 """
 from __future__ import annotations
 
+import io
+
 import numpy as np
 import pytest
 
@@ -12,7 +14,8 @@ from facerender.errors import FacerenderError
 from facerender.language import LanguageError, MAX_LENGTH, evaluate
 from facerender.library import default_library
 from facerender.studio import regions
-from facerender.studio.session import Session, StudioError, stream, view_args
+from facerender.studio.session import (Session, StudioError, encode_preview, preview_quality, stream,
+                                      view_args)
 
 
 def test_a_defined_word_is_saved_to_the_library_file_and_loads_as_library_does(tmp_path):
@@ -98,6 +101,39 @@ def test_view_args_use_the_renderers_validators():
     for bad in ({"size": 5}, {"view": "top"}, {"background": "plaid"}, {"size": True}):
         with pytest.raises(FacerenderError):
             view_args(bad)
+
+
+def test_a_preview_is_full_quality_unless_the_page_asks_for_a_draft():
+    from facerender.face import lod
+
+    assert preview_quality({}) == ("full", {"detail": "full"})
+    assert preview_quality({"detail": "auto"}) == ("full", {"detail": "auto"})
+    quality, how = preview_quality({"quality": "draft", "detail": "full"})  # a draft is the draft, whatever else
+    assert quality == "draft" and how == {"detail": lod.level_names()[0], "msaa": 0}
+    for bad in ({"quality": "best"}, {"quality": None}, {"detail": 3}, {"detail": "ultra"}):
+        with pytest.raises(FacerenderError, match="quality|detail"):
+            preview_quality(bad)
+
+
+def test_a_full_preview_is_the_clis_png_file_and_a_draft_a_jpeg(tmp_path):
+    from PIL import Image
+
+    from facerender.imagefile import write_png
+
+    rng = np.random.default_rng(7)
+    rgb = np.zeros((48, 64, 3), np.uint8)
+    rgb[8:40, 10:50] = rng.integers(90, 110, (32, 40, 3))  # a noisy patch on black
+    rgb[:, :5] = 255
+    rgba = np.dstack([rgb, np.where(rgb[..., 0] > 0, 255, 0).astype(np.uint8)])
+    for image in (rgb, rgba):
+        data, media = encode_preview(image, "full")
+        assert media == "image/png" and data == write_png(tmp_path / "cli.png", image).read_bytes()
+    data, media = encode_preview(rgb, "draft")
+    assert media == "image/jpeg" and data[:3] == b"\xff\xd8\xff"
+    back = np.asarray(Image.open(io.BytesIO(data)).convert("RGB")).astype(int)
+    assert np.abs(back - rgb).mean() < 4  # JPEG at quality 90: close, not equal
+    data, media = encode_preview(rgba, "draft")  # a transparent background keeps its alpha: PNG
+    assert media == "image/png" and np.array_equal(np.asarray(Image.open(io.BytesIO(data))), rgba)
 
 
 def test_the_timeline_is_the_clis_envelope_and_keyframes():

@@ -177,16 +177,16 @@ def create_app(session: ses.Session, worker: RenderThread, allowed_hosts: list[s
     async def preview(request: Request):
         body = await read_json(request)
         view = ses.view_args(body)
-        detail = ses.preview_detail(body)
+        quality, how = ses.preview_quality(body)
         state = await evaluate(body)
         client = str(body.get("client", request.client.host if request.client else "?"))[:64]
         values = np.asarray(state.values)
-        image = await asyncio.wrap_future(worker.preview(client, lambda r: r.render(values, detail=detail, **view)))
-        png = await run_in_threadpool(ses.encode_preview, image)  # off the render thread: it draws the next
+        image = await asyncio.wrap_future(worker.preview(client, lambda r: r.render(values, **how, **view)))
+        data, media = await run_in_threadpool(ses.encode_preview, image, quality)  # off the render thread
         # the picture's FAP values travel with it, so the page shows values and picture of one sentence
         # and needs no second request per change
-        return Response(png, media_type="image/png",
-                        headers={"Cache-Control": "no-store",
+        return Response(data, media_type=media,
+                        headers={"Cache-Control": "no-store", "X-Facerender-Quality": quality,
                                  "X-Facerender-Values": json.dumps([int(v) for v in values])})
 
     async def export(request: Request):

@@ -19,6 +19,9 @@ from typing import Iterator
 
 URL_LINE = re.compile(r"facerender studio: (http://\S+/)")
 CHROMIUM_ENV = "FACERENDER_CHROMIUM"
+# how the browser tests and the benchmark start chromium (headless, software rendering, no network chatter)
+CHROMIUM_ARGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync")
 
 
 def find_chromium() -> str | None:

@@ -143,15 +143,26 @@ class Session:
 # -- what the render thread runs ------------------------------------------------------------------------
 
 
-def preview_detail(body: dict) -> str:
-    """The render mesh a preview asks for: "full" (the default: the export's picture) or, while a slider is
-    dragged, "auto" (a level of detail: faster, looks the same side by side; the page asks for full on release)."""
+QUALITIES = ("full", "draft")
+
+
+def preview_quality(body: dict) -> tuple[str, dict]:
+    """(quality, renderer keywords) of a preview request: "full" (the default) is the CLI's picture (the full
+    mesh, or the ``detail`` asked for, with 4x MSAA); "draft", which the page asks for while a slider is
+    dragged, is ``data/studio.json``'s draft: the lightest level of detail without MSAA, about four times
+    cheaper to draw. The page asks for full when the slider is released."""
     from ..render import check_detail
 
+    quality = body.get("quality", "full")
+    if quality not in QUALITIES:
+        raise StudioError(f"quality must be {' or '.join(QUALITIES)}, not {quality!r}")
+    if quality == "draft":
+        draft = presets()["draft"]
+        return quality, {"detail": check_detail(draft["detail"]), "msaa": int(draft["msaa"])}
     detail = body.get("detail", "full")
     if not isinstance(detail, str):
         raise StudioError("detail must be full, auto or a level name")
-    return check_detail(detail)
+    return quality, {"detail": check_detail(detail)}
 
 
 def view_args(body: dict) -> dict:
@@ -171,13 +182,22 @@ def view_args(body: dict) -> dict:
     return {"size": size, "view": view, "background": background}
 
 
-def encode_preview(image: np.ndarray) -> bytes:
-    """The preview: the renderer's pixels as a fast PNG (lossless, lighter compression than an export)."""
+def encode_preview(image: np.ndarray, quality: str = "full") -> tuple[bytes, str]:
+    """(bytes, media type) of a preview: a full one is the PNG ``facerender render`` writes for these pixels,
+    byte for byte; a draft one a JPEG (``data/studio.json``: a 384 px frame encodes in under 1 ms, a
+    quarter of a fast PNG's bytes), or a fast PNG when it has an alpha channel."""
     from PIL import Image
 
     buf = io.BytesIO()
+    if quality != "draft":
+        Image.fromarray(image).save(buf, format="PNG")  # as imagefile.write_png saves it (no text chunks)
+        return buf.getvalue(), "image/png"
+    draft = presets()["draft"]
+    if draft["format"] == "jpeg" and image.shape[-1] == 3:
+        Image.fromarray(image).save(buf, format="JPEG", quality=int(draft["jpeg_quality"]))
+        return buf.getvalue(), "image/jpeg"
     Image.fromarray(image).save(buf, format="PNG", compress_level=1)
-    return buf.getvalue()
+    return buf.getvalue(), "image/png"
 
 
 def export_png(renderer, values: np.ndarray, view: dict) -> bytes:

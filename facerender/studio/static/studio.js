@@ -23,6 +23,7 @@ const S = {
   playing: null,
   client: Math.random().toString(36).slice(2),
   stats: { previews: 0, previewTimes: [] },
+  drag: { quality: "draft" }, // what a slider asks for while it moves (a benchmark may compare others)
 };
 window.studio = S;
 
@@ -53,24 +54,38 @@ function showError(message, sentence) {
 
 function showValues(values, sentence) {
   S.values = values;
-  const nonzero = {};
-  values.forEach((v, i) => { if (v) nonzero[S.fapNames[i]] = v; });
-  const body = { nonzero };
+  const names = [];
+  values.forEach((v, i) => { if (v) names.push(S.fapNames[i]); });
   const tbody = $("#values tbody");
-  tbody.replaceChildren();
-  const names = Object.keys(body.nonzero);
-  for (const name of names) {
-    const fap = S.meta.faps[S.fapNames.indexOf(name)];
-    tbody.append(el("tr", { className: "fap-value" },
-      el("td", { textContent: String(fap.number) }),
-      el("td", { textContent: name, className: "n" }),
-      el("td", { textContent: String(body.nonzero[name]), className: "v" }),
-      el("td", { textContent: fap.unit })));
-    tbody.lastChild.dataset.fap = name;
-    tbody.lastChild.dataset.value = String(body.nonzero[name]);
+  const rows = tbody.children;
+  const same = rows.length === names.length && names.every((n, k) => rows[k].dataset.fap === n);
+  if (same) {
+    // a drag changes numbers, not which FAPs are set: rewrite only the cells that changed (less layout
+    // and paint per preview than a new table)
+    names.forEach((name, k) => {
+      const v = String(values[S.fapNames.indexOf(name)]);
+      if (rows[k].dataset.value !== v) {
+        rows[k].dataset.value = v;
+        rows[k].querySelector(".v").textContent = v;
+      }
+    });
+  } else {
+    tbody.replaceChildren();
+    for (const name of names) {
+      const fap = S.meta.faps[S.fapNames.indexOf(name)];
+      const v = String(values[S.fapNames.indexOf(name)]);
+      tbody.append(el("tr", { className: "fap-value" },
+        el("td", { textContent: String(fap.number) }),
+        el("td", { textContent: name, className: "n" }),
+        el("td", { textContent: v, className: "v" }),
+        el("td", { textContent: fap.unit })));
+      tbody.lastChild.dataset.fap = name;
+      tbody.lastChild.dataset.value = v;
+    }
   }
   $("#values").classList.remove("stale");
-  $("#values-count").textContent = names.length ? `${names.length} non-zero` : "neutral (every FAP 0)";
+  const count = names.length ? `${names.length} non-zero` : "neutral (every FAP 0)";
+  if ($("#values-count").textContent !== count) $("#values-count").textContent = count;
   $("#values").dataset.sentence = sentence;
   syncSliders();
 }
@@ -99,6 +114,7 @@ const submitPreview = coalescer(async (p) => {
     throw e;
   }
   const values = JSON.parse(r.headers.get("X-Facerender-Values"));
+  const quality = r.headers.get("X-Facerender-Quality") || "full";
   const blob = await r.blob();
   if (seq < shownSeq) return; // a newer answer is already on screen
   shownSeq = seq;
@@ -116,6 +132,7 @@ const submitPreview = coalescer(async (p) => {
   img.width = img.naturalWidth;
   img.height = img.naturalHeight;
   img.dataset.sentence = p.sentence;
+  img.dataset.quality = quality; // "draft" while a slider moves; "full" is the CLI's picture
   img.dataset.key = JSON.stringify(p);
   S.stats.previews += 1;
   S.stats.previewTimes.push([t0, performance.now()]);
@@ -190,9 +207,9 @@ function buildSliders() {
         if (v === 0) S.overlay.delete(f.name); else S.overlay.set(f.name, v);
         row.classList.toggle("set", S.overlay.has(f.name));
         $("#sentence").value = compose(S.base, S.overlay) || "neutral";
-        update({ detail: "auto" }); // while dragging: the lighter render mesh (face/lod.py), faster
+        update(S.drag); // while dragging: a draft (lightest mesh, no MSAA, JPEG), about 4x cheaper
       });
-      input.addEventListener("change", () => update()); // released: the full mesh, the export's picture
+      input.addEventListener("change", () => update()); // released: full quality, the CLI's picture and bytes
       det.append(row);
     }
     root.append(det);
@@ -217,9 +234,10 @@ function syncSliders() {
   if (!S.values) return;
   for (const row of document.querySelectorAll("#sliders .slider")) {
     const input = row.querySelector("input");
-    const v = S.values[Number(input.dataset.index)];
-    if (document.activeElement !== input) input.value = String(v);
-    row.querySelector(".val").textContent = String(v);
+    const v = String(S.values[Number(input.dataset.index)]);
+    if (document.activeElement !== input && input.value !== v) input.value = v;
+    const val = row.querySelector(".val");
+    if (val.textContent !== v) val.textContent = v; // only what changed: a drag repaints one row, not 66
     row.classList.toggle("set", S.overlay.has(input.dataset.fap));
   }
 }
