@@ -340,6 +340,9 @@ def test_library_define_and_timeline(page, library_file, tmp_path):
     page.click("#tl-play")
     page.wait_for_function("document.querySelector('#tl-frame').textContent === 'frame 7/7'")
     page.wait_for_function("n => window.studio.stats.previews >= n + 2", arg=shown)
+    # it plays in drafts and ends on the last frame at full quality
+    page.wait_for_function("() => { const i = document.querySelector('#preview');"
+                           " return i.dataset.quality === 'full' && JSON.parse(i.dataset.key).frame === 6; }")
     _shot(page, "6-library-timeline")
     with page.expect_download() as dl:
         page.click("#tl-fapfile")

@@ -440,7 +440,7 @@ async function play() {
     const t0 = performance.now();
     const tick = () => {
       const k = Math.min(frames.length - 1, Math.floor(((performance.now() - t0) / 1000) * fps));
-      showFrame(frames, k);
+      showFrame(frames, k, k < frames.length - 1); // drafts while it plays, the last frame at full quality
       if (k < frames.length - 1 && S.playing) S.playing.raf = requestAnimationFrame(tick);
       else S.playing = null;
     };
@@ -450,12 +450,12 @@ async function play() {
   }
 }
 
-function showFrame(frames, k) {
+function showFrame(frames, k, draft = false) {
   $("#tl-scrub").value = String(k);
   $("#tl-frame").textContent = `frame ${k + 1}/${frames.length}`;
   const entries = [];
   frames[k].forEach((v, i) => { if (v) entries.push([S.fapNames[i], v]); });
-  previewSentence(literal(entries), { on_range: "allow", frame: k });
+  previewSentence(literal(entries), { on_range: "allow", frame: k, ...(draft ? { quality: "draft" } : {}) });
 }
 
 function stop() {
@@ -546,9 +546,16 @@ async function start() {
     renderKeys();
   });
   $("#tl-play").addEventListener("click", play);
-  $("#tl-stop").addEventListener("click", stop);
+  $("#tl-stop").addEventListener("click", () => { // stopped: the frame it stopped on, at full quality
+    const playing = S.playing;
+    stop();
+    if (playing && S.lastFrames) showFrame(S.lastFrames, Number($("#tl-scrub").value));
+  });
   $("#tl-scrub").addEventListener("input", () => {
     stop();
+    if (S.lastFrames) showFrame(S.lastFrames, Number($("#tl-scrub").value), true);
+  });
+  $("#tl-scrub").addEventListener("change", () => { // released: the frame at full quality
     if (S.lastFrames) showFrame(S.lastFrames, Number($("#tl-scrub").value));
   });
   $("#tl-gif").addEventListener("click", () => exportAnimation("gif"));
