@@ -16,10 +16,13 @@ Three numbers for each:
      of the page, counting the previews the page shows; the time from the end of the drag until the
      full-quality picture is on screen; CPU seconds of the server, of chromium and of the driver
      (Playwright's node process and this one) per second of drag.
-The load average is printed before and after (2 cores shared with other jobs). The issue's target:
->= 10 updates/s at 384 px, in the real browser drag.
+The load average is printed before and after (2 cores shared with other jobs). With --repeat N the HTTP
+and browser drags run N rounds, the modes alternating, and each round is printed (the machine's load
+moves; compare modes within a round). The browser's first drag, a short one, is a warm-up and is not
+counted. The issue's target: >= 10 updates/s at 384 px, in the real browser drag.
 
-    python benchmarks/bench_studio.py [--seconds 6] [--size 384] [--modes draft,auto] [--no-browser]
+    python benchmarks/bench_studio.py [--seconds 6] [--size 384] [--modes draft,auto,full] [--repeat 1]
+                                      [--no-browser]
 """
 from __future__ import annotations
 
@@ -241,6 +244,7 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=6.0)
     ap.add_argument("--size", type=int, default=384)
     ap.add_argument("--modes", default="draft,auto", help="drag modes compared (draft, auto, full)")
+    ap.add_argument("--repeat", type=int, default=1, help="rounds of the HTTP and browser drags")
     ap.add_argument("--no-browser", action="store_true")
     args = ap.parse_args()
     modes = [m.strip() for m in args.modes.split(",") if m.strip()]
@@ -251,12 +255,14 @@ def main() -> None:
     load0 = os.getloadavg()
     floor_modes = list(dict.fromkeys(modes + ["full"]))
     before = {m: floor(args.size, args.seconds / 2, m) for m in floor_modes}
-    http, browser = {}, {}
+    http: dict[str, list] = {m: [] for m in modes}
+    browser: dict[str, list] = {}
     with running_studio() as url:
         for m in floor_modes:  # first frame at this size, each render mesh
             _post(url, {"sentence": "smile", "size": args.size, "client": "warm", **request_for(m)})
-        for m in modes:
-            http[m] = http_drag(url, args.size, args.seconds, m)
+        for _ in range(args.repeat):
+            for m in modes:
+                http[m].append(http_drag(url, args.size, args.seconds, m))
         if not args.no_browser and find_chromium() is not None:
             try:
                 from playwright.sync_api import sync_playwright
@@ -266,8 +272,11 @@ def main() -> None:
                 with sync_playwright() as pw, tempfile.TemporaryDirectory() as profile:
                     ctx, page = open_page(pw, profile, url, args.size)
                     try:
-                        for m in modes:
-                            browser[m] = browser_drag(page, url, args.seconds, m)
+                        browser_drag(page, url, min(1.5, args.seconds), modes[0])  # warm-up, not counted
+                        browser = {m: [] for m in modes}
+                        for _ in range(args.repeat):
+                            for m in modes:
+                                browser[m].append(browser_drag(page, url, args.seconds, m))
                     finally:
                         ctx.close()
     after = {m: floor(args.size, args.seconds / 2, m) for m in floor_modes}  # the machine is shared
@@ -281,26 +290,36 @@ def main() -> None:
         base[m] = (b["fps"] + a["fps"]) / 2
         print(f"renderer alone, {m:5s}: {base[m]:5.1f} frames/s ({b['fps']:.1f} before, {a['fps']:.1f} after the studio "
               f"runs), CPU {(b['cpu_ms'] + a['cpu_ms']) / 2:.0f} ms/frame")
-    for m in modes:
-        x = http[m]
-        print(f"HTTP drag as the page, {m:5s} (60 Hz events): {x['updates_per_s']:5.1f} updates/s "
-              f"({x['updates_per_s'] / base[m]:.2f} x the renderer alone), median request {x['latency_ms_median']:.0f} ms, "
-              f"last value on screen {x['settle_ms_after_release']:.0f} ms after release "
-              f"({'newest' if x['last_shown_is_last_value'] else 'STALE'} value), server CPU "
-              f"{x['server_cpu_ms_per_update']:.0f} ms/update")
+    for k in range(args.repeat):
+        for m in modes:
+            x = http[m][k]
+            print(f"HTTP drag as the page, {m:5s} (60 Hz events){_round(k, args.repeat)}: {x['updates_per_s']:5.1f} "
+                  f"updates/s ({x['updates_per_s'] / base[m]:.2f} x the renderer alone), median request "
+                  f"{x['latency_ms_median']:.0f} ms, last value on screen {x['settle_ms_after_release']:.0f} ms after "
+                  f"release ({'newest' if x['last_shown_is_last_value'] else 'STALE'} value), server CPU "
+                  f"{x['server_cpu_ms_per_update']:.0f} ms/update")
     if not browser:
         print("browser drag: skipped (no Playwright/chromium, or --no-browser)")
-    for m, b in browser.items():
-        c = b["cpu_per_s"]
-        print(f"chromium drag, {m:5s} (real mouse on the open_jaw slider, {b['moves_per_s']:.0f} moves/s): "
-              f"{b['updates_per_s']:5.1f} previews/s ({b['updates_per_s'] / base[m]:.2f} x the renderer alone), "
-              f"full picture on screen {b['settle_ms_after_release']:.0f} ms after release; CPU s per s of drag: "
-              f"server {c['server']:.2f}, chromium {c['chromium']:.2f}, driver {c['driver']:.2f}")
+    for k in range(args.repeat if browser else 0):
+        for m in modes:
+            b = browser[m][k]
+            c = b["cpu_per_s"]
+            print(f"chromium drag, {m:5s} (real mouse on the open_jaw slider, {b['moves_per_s']:.0f} moves/s)"
+                  f"{_round(k, args.repeat)}: {b['updates_per_s']:5.1f} previews/s ({b['drawn_per_s']:.1f} drawn; "
+                  f"{b['updates_per_s'] / base[m]:.2f} x the renderer alone), full picture on screen "
+                  f"{b['settle_ms_after_release']:.0f} ms after release; CPU s per s of drag: server {c['server']:.2f}, "
+                  f"chromium {c['chromium']:.2f}, driver {c['driver']:.2f}")
     page_mode = modes[0]
-    target = browser[page_mode]["updates_per_s"] if page_mode in browser else http[page_mode]["updates_per_s"]
-    where = "chromium drag" if page_mode in browser else "HTTP drag (no browser)"
+    runs = browser.get(page_mode) or http[page_mode]
+    rates = sorted(x["updates_per_s"] for x in runs)
+    where = "chromium drag" if browser else "HTTP drag (no browser)"
     print(f"target >= 10 updates/s at {args.size} px ({where}, {page_mode}): "
-          f"{'met' if target >= 10 else 'NOT met'} ({target:.1f})")
+          f"{'met' if min(rates) >= 10 else 'NOT met'} (median {statistics.median(rates):.1f}, lowest {rates[0]:.1f} "
+          f"of {len(rates)})")
+
+
+def _round(k: int, n: int) -> str:
+    return f" [round {k + 1}/{n}]" if n > 1 else ""
 
 
 if __name__ == "__main__":
