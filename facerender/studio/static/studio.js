@@ -42,6 +42,7 @@ function sentenceParams() {
 
 function showError(message, sentence) {
   const box = $("#error");
+  if (!message && box.hidden && !box.textContent) return; // no error shown, none to show: touch nothing
   box.hidden = !message;
   box.textContent = message || "";
   box.dataset.sentence = sentence || "";
