@@ -11,7 +11,8 @@ Three numbers for each:
   2. HTTP: a client that behaves as the page does (two requests in flight: one drawing, the newest slider
      value waiting on the server, which supersedes a stale one) while "drag events" arrive at 60 Hz;
      updates/s, request latency, how stale the shown value is when the drag stops (a backlog would show
-     here), and the server's CPU time per update;
+     here), the server's CPU time per update and how much of the drag its render thread spent drawing
+     (busy near 100 %: the renderer is the limit; well below: the requests are);
   3. the browser (when Playwright and chromium are present): a real mouse drag over the open_jaw slider
      of the page, counting the previews the page shows; the time from the end of the drag until the
      full-quality picture is on screen; CPU seconds of the server, of chromium and of the driver
@@ -115,9 +116,11 @@ def cpu_between(a: dict, b: dict) -> dict[str, float]:
     return out
 
 
-def _server_previews(url: str) -> int:
+def _server_stats(url: str) -> tuple[int, float]:
+    """(previews drawn, seconds the render thread has spent drawing) so far."""
     with urllib.request.urlopen(url + "api/stats", timeout=30) as resp:
-        return json.loads(resp.read())["previews"]
+        stats = json.loads(resp.read())
+    return stats["previews"], stats["busy_s"]
 
 
 def _post(url: str, body: dict) -> int:
@@ -171,7 +174,7 @@ def http_drag(url: str, size: int, seconds: float, mode: str) -> dict:
 
     d = threading.Thread(target=drag)
     clients = [threading.Thread(target=client) for _ in range(2)]
-    served0, cpu0 = _server_previews(url), cpu_snapshot()
+    (served0, busy0), cpu0 = _server_stats(url), cpu_snapshot()
     start = time.perf_counter()
     d.start()
     for c in clients:
@@ -180,7 +183,7 @@ def http_drag(url: str, size: int, seconds: float, mode: str) -> dict:
     for c in clients:
         c.join()
     cpu = cpu_between(cpu0, cpu_snapshot())
-    served = _server_previews(url) - served0
+    served, busy = (a - b for a, b in zip(_server_stats(url), (served0, busy0)))
     end_of_drag = start + seconds
     during = [s for s in shown if s[0] <= end_of_drag]
     last = shown[-1]
@@ -188,7 +191,8 @@ def http_drag(url: str, size: int, seconds: float, mode: str) -> dict:
             "latency_ms_median": 1000 * statistics.median(s[2] for s in shown),
             "settle_ms_after_release": 1000 * (last[0] - end_of_drag),
             "last_shown_is_last_value": last[1] == latest["seq"],
-            "server_cpu_ms_per_update": 1000 * cpu["server"] / max(served, 1)}
+            "server_cpu_ms_per_update": 1000 * cpu["server"] / max(served, 1),
+            "render_busy": busy / (time.perf_counter() - start)}
 
 
 def open_page(pw, profile: str, url: str, size: int):
@@ -216,7 +220,7 @@ def browser_drag(page, url: str, seconds: float, mode: str) -> dict:
     page.mouse.move(box["x"] + 2, y)
     page.mouse.down()
     before = page.evaluate("window.studio.stats.previews")
-    served0, cpu0 = _server_previews(url), cpu_snapshot()
+    (served0, busy0), cpu0 = _server_stats(url), cpu_snapshot()
     t0 = time.perf_counter()
     k = 0
     while time.perf_counter() - t0 < seconds:
@@ -227,7 +231,7 @@ def browser_drag(page, url: str, seconds: float, mode: str) -> dict:
     during = page.evaluate("window.studio.stats.previews") - before
     elapsed = time.perf_counter() - t0
     cpu = cpu_between(cpu0, cpu_snapshot())
-    served = _server_previews(url) - served0
+    served, busy = (a - b for a, b in zip(_server_stats(url), (served0, busy0)))
     page.mouse.up()
     t_release = time.perf_counter()
     final = page.input_value("#sentence")
@@ -235,7 +239,8 @@ def browser_drag(page, url: str, seconds: float, mode: str) -> dict:
                            " return i.dataset.sentence === s && i.dataset.quality === 'full'; }", arg=final,
                            timeout=60_000)
     settle = time.perf_counter() - t_release
-    return {"updates_per_s": during / elapsed, "drawn_per_s": served / elapsed, "moves_per_s": k / elapsed, "settle_ms_after_release": 1000 * settle,
+    return {"updates_per_s": during / elapsed, "drawn_per_s": served / elapsed, "moves_per_s": k / elapsed,
+            "render_busy": busy / elapsed, "settle_ms_after_release": 1000 * settle,
             "cpu_per_s": {g: c / elapsed for g, c in cpu.items()}}
 
 
@@ -297,7 +302,7 @@ def main() -> None:
                   f"updates/s ({x['updates_per_s'] / base[m]:.2f} x the renderer alone), median request "
                   f"{x['latency_ms_median']:.0f} ms, last value on screen {x['settle_ms_after_release']:.0f} ms after "
                   f"release ({'newest' if x['last_shown_is_last_value'] else 'STALE'} value), server CPU "
-                  f"{x['server_cpu_ms_per_update']:.0f} ms/update")
+                  f"{x['server_cpu_ms_per_update']:.0f} ms/update, render thread busy {100 * x['render_busy']:.0f} %")
     if not browser:
         print("browser drag: skipped (no Playwright/chromium, or --no-browser)")
     for k in range(args.repeat if browser else 0):
@@ -307,8 +312,8 @@ def main() -> None:
             print(f"chromium drag, {m:5s} (real mouse on the open_jaw slider, {b['moves_per_s']:.0f} moves/s)"
                   f"{_round(k, args.repeat)}: {b['updates_per_s']:5.1f} previews/s ({b['drawn_per_s']:.1f} drawn; "
                   f"{b['updates_per_s'] / base[m]:.2f} x the renderer alone), full picture on screen "
-                  f"{b['settle_ms_after_release']:.0f} ms after release; CPU s per s of drag: server {c['server']:.2f}, "
-                  f"chromium {c['chromium']:.2f}, driver {c['driver']:.2f}")
+                  f"{b['settle_ms_after_release']:.0f} ms after release; render thread busy {100 * b['render_busy']:.0f} %; "
+                  f"CPU s per s of drag: server {c['server']:.2f}, chromium {c['chromium']:.2f}, driver {c['driver']:.2f}")
     page_mode = modes[0]
     runs = browser.get(page_mode) or http[page_mode]
     rates = sorted(x["updates_per_s"] for x in runs)

@@ -165,3 +165,31 @@ def test_a_renderer_that_cannot_be_made_fails_start():
 
     with pytest.raises(RuntimeError, match="no GL here"):
         RenderThread(factory).start()
+
+
+def test_busy_time_counts_the_drawing_not_the_waiting():
+    """stats["busy_s"]: time inside previews and job steps, read from the thread's clock (a stand-in here,
+    moved only by the tasks), so a benchmark can tell a starved render thread from an idle one."""
+    now = [0.0]
+
+    def advance(dt):
+        def task(r):
+            now[0] += dt
+            return dt
+        return task
+
+    def job(r):
+        for _ in range(3):
+            now[0] += 1.0
+            yield
+        return "done"
+
+    w = RenderThread(FakeRenderer, clock=lambda: now[0]).start()
+    try:
+        assert w.preview("tab", advance(7.0)).result(10) == 7.0
+        assert w.job(job).result(10) == "done"
+        now[0] += 100.0  # time passing with nothing to draw is not busy
+        assert w.preview("tab", advance(0.5)).result(10) == 0.5
+        assert w.stats["busy_s"] == pytest.approx(10.5)
+    finally:
+        w.stop()

@@ -9,6 +9,7 @@ animation) is a generator stepped one frame at a time, with waiting previews ser
 from __future__ import annotations
 
 import threading
+import time
 from collections import OrderedDict, deque
 from concurrent.futures import Future, InvalidStateError
 from typing import Any, Callable
@@ -39,16 +40,19 @@ def _default_factory():
 class RenderThread:
     """One thread that creates, uses and closes the renderer; tasks are ``fn(renderer) -> result``."""
 
-    def __init__(self, factory: Callable[[], Any] | None = None, max_jobs: int = MAX_JOBS) -> None:
+    def __init__(self, factory: Callable[[], Any] | None = None, max_jobs: int = MAX_JOBS,
+                 clock: Callable[[], float] = time.perf_counter) -> None:
         self._factory = factory or _default_factory
         self._max_jobs = max_jobs
+        self._clock = clock
         self._cond = threading.Condition()
         self._previews: OrderedDict[str, tuple[Callable, Future]] = OrderedDict()
         self._jobs: deque[tuple[Callable, Future]] = deque()
         self._stop = False
         self._ready: Future = Future()
         self._thread = threading.Thread(target=self._run, name="facerender-render", daemon=True)
-        self.stats = {"previews": 0, "superseded": 0, "jobs": 0, "steps": 0}
+        # busy_s: seconds spent drawing (previews, job steps); what a drag leaves idle is the wall time minus it
+        self.stats = {"previews": 0, "superseded": 0, "jobs": 0, "steps": 0, "busy_s": 0.0}
         self.backend: str | None = None
 
     # -- control ------------------------------------------------------------------------------------------
@@ -138,13 +142,20 @@ class RenderThread:
             if close is not None:
                 close()
 
-    @staticmethod
-    def _call(item: tuple[Callable, Future], renderer) -> None:
+    def _timed(self, fn, *args):
+        """``fn(*args)``, its time added to ``stats["busy_s"]`` before anyone sees its result."""
+        t0 = self._clock()
+        try:
+            return fn(*args)
+        finally:
+            self.stats["busy_s"] += self._clock() - t0
+
+    def _call(self, item: tuple[Callable, Future], renderer) -> None:
         task, fut = item
         if not fut.set_running_or_notify_cancel():  # the client went away
             return
         try:
-            fut.set_result(task(renderer))
+            fut.set_result(self._timed(task, renderer))
         except BaseException as exc:  # noqa: BLE001 - handed to the waiting request
             fut.set_exception(exc)
 
@@ -154,7 +165,7 @@ class RenderThread:
             return None
         self.stats["jobs"] += 1
         try:
-            result = task(renderer)
+            result = self._timed(task, renderer)
         except BaseException as exc:  # noqa: BLE001
             fut.set_exception(exc)
             return None
@@ -167,7 +178,7 @@ class RenderThread:
         gen, fut = active
         self.stats["steps"] += 1
         try:
-            next(gen)
+            self._timed(next, gen)
         except StopIteration as stop:
             fut.set_result(stop.value)
             return None

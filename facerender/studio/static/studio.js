@@ -98,6 +98,8 @@ let shownSeq = 0; // the newest request whose answer (picture or error) is on sc
 
 // One request per change: the picture with its FAP values, or the sentence's error. At most two in
 // flight (one drawing, the newest waiting on the server); answers older than what is shown are dropped.
+// A request's slot is free as soon as its answer has arrived: showing it (decoding, the values table)
+// goes on without holding back the next request, so the server always has the newest change waiting.
 const submitPreview = coalescer(async (p) => {
   const seq = ++previewSeq;
   const t0 = performance.now();
@@ -119,6 +121,10 @@ const submitPreview = coalescer(async (p) => {
   const blob = await r.blob();
   if (seq < shownSeq) return; // a newer answer is already on screen
   shownSeq = seq;
+  showPreview(seq, p, values, quality, blob, t0).catch((e) => console.error(e));
+}, 2);
+
+async function showPreview(seq, p, values, quality, blob, t0) {
   const img = $("#preview");
   const url = URL.createObjectURL(blob);
   const old = img.src;
@@ -138,7 +144,7 @@ const submitPreview = coalescer(async (p) => {
   S.stats.previews += 1;
   S.stats.previewTimes.push([t0, performance.now()]);
   if (S.stats.previewTimes.length > 1000) S.stats.previewTimes.shift();
-}, 2);
+}
 
 function previewSentence(sentence, extra = {}) {
   submitPreview({ sentence, domain: $("#domain").value, on_range: $("#on-range").value, ...viewParams(),
