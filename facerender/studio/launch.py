@@ -1,5 +1,5 @@
 """Start ``facerender studio`` in a child process and wait for the URL it prints (tests, benchmarks);
-find the chromium that drives it (``FACERENDER_CHROMIUM``, then Debian's and PATH's).
+find the chromium that drives it (``FACERENDER_CHROMIUM``, then Debian's and PATH's) and the flags it starts with.
 
 The server runs in its own process so its renderer never shares a process (or a GL context) with the
 caller's; it is stopped with SIGINT (uvicorn's graceful shutdown), then killed if it does not exit.
