@@ -86,8 +86,12 @@ def _fast_png(image) -> bytes:
 
 
 def cpu_snapshot() -> dict[int, tuple[str, float]]:
-    """{pid: (group, CPU seconds so far)} for this process and its descendants."""
-    import psutil
+    """{pid: (group, CPU seconds so far)} for this process and its descendants (empty without psutil, which
+    the judge and cluster extras bring; the CPU split then reads 0)."""
+    try:
+        import psutil
+    except ImportError:
+        return {}
 
     me = psutil.Process()
     out = {}
@@ -257,6 +261,10 @@ def main() -> None:
         ap.error(f"--modes: choose among {', '.join(MODES)}")
     from facerender.studio.launch import find_chromium, running_studio
 
+    try:
+        import psutil  # noqa: F401
+    except ImportError:
+        print("psutil is not installed: the CPU seconds per process group read 0 (pip install psutil)")
     load0 = os.getloadavg()
     floor_modes = list(dict.fromkeys(modes + ["full"]))
     before = {m: floor(args.size, args.seconds / 2, m) for m in floor_modes}
