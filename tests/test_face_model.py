@@ -173,6 +173,37 @@ def test_neutral_pose_follows_the_standard(model):
         assert np.allclose(g / np.linalg.norm(g), [0, 0, 1], atol=1e-12) and R < np.linalg.norm(g) < 1.05 * R
 
 
+def _iris_radius(model, key):
+    E = np.asarray(model.pivots[f"eye_{key}"]["centre"])
+    ids = model.regions[f"eyeball_{key}"]
+    local = model.vertices[ids] - E
+    gamma = np.arccos(np.clip(local[:, 2] / np.linalg.norm(local, axis=1), -1, 1))
+    rgb = model.vertex_colors[ids, :3].astype(float)
+    iris = (rgb.max(axis=1) < 60) | ((rgb.max(axis=1) - rgb.min(axis=1)) > 0.3 * rgb.max(axis=1))
+    return model.pivots[f"eye_{key}"]["radius"] * np.sin(gamma[iris].max())
+
+
+def test_a_visible_iris_wider_than_the_lid_distance_keeps_the_lids_and_irisd(built):
+    # recipe key eye.iris_visible_diameter: the drawn iris only; lids, feature points and IRISD0 stay
+    import copy
+
+    from facerender.face.build import recipe
+
+    rec = copy.deepcopy(recipe())
+    assert "iris_visible_diameter" not in rec["eye"]  # the shipped face: lids tangent to the iris
+    rec["eye"]["iris_visible_diameter"] = rec["eye"]["iris_diameter"] + 0.0016
+    wide = FaceModel.build(rec, source="wide iris")
+    for key in ("l", "r"):
+        assert _iris_radius(wide, key) == pytest.approx(_iris_radius(built, key) + 0.0008, rel=0.03)
+    assert fapu_mod.distances(wide.fapu)["IRISD0"] == fapu_mod.distances(built.fapu)["IRISD0"]
+    eyeballs = np.concatenate([built.regions["eyeball_l"], built.regions["eyeball_r"]])
+    rest = np.setdiff1d(np.arange(len(built.vertices)), eyeballs)
+    # skin, lids and every other part are the same arrays; only the eyeballs' rings and colours differ
+    assert np.array_equal(wide.vertices[rest], built.vertices[rest])
+    assert np.array_equal(wide.vertex_colors[rest], built.vertex_colors[rest])
+    assert not np.array_equal(wide.vertex_colors[eyeballs], built.vertex_colors[eyeballs])
+
+
 def test_size_proportions_and_detail(model):
     v = model.vertices
     p = model.fp_positions

@@ -168,7 +168,10 @@ def build(rec: dict | None = None) -> BuiltFace:
     eyes = {}
     for key in ("l", "r"):
         E = skin.eye_centres[key]
-        ev, ef, ec, info = parts.eyeball(E, er["radius"], er["iris_diameter"] / 2, col)
+        # 'eye.iris_visible_diameter' (absent = 'iris_diameter'): the drawn iris; wider than the lid distance
+        # (IRISD0), the lids cover its rim as in a relaxed face instead of being tangent to it
+        iris_d = er.get("iris_visible_diameter", er["iris_diameter"])
+        ev, ef, ec, info = parts.eyeball(E, er["radius"], iris_d / 2, col)
         off = asm.add(ev, ef, ec, ID[f"eyeball_{key}"])
         eyes[key] = {"centre": E.tolist(), "radius": er["radius"], "pupil": off + info["front"],
                      "first": off, "count": len(ev)}
