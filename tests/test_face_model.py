@@ -164,8 +164,13 @@ def test_neutral_pose_follows_the_standard(model):
         iris_or_pupil = (rgb.max(axis=1) < 60) | ((rgb.max(axis=1) - rgb.min(axis=1)) > 0.3 * rgb.max(axis=1))
         r_pupil = R * np.sin(gamma[dark].max())
         r_iris = R * np.sin(gamma[iris_or_pupil].max())
-        # lids tangent to the iris: the lid gap is the iris diameter, centred on the eye
-        assert p[top][1] - p[bot][1] == pytest.approx(2 * r_iris, rel=0.02)
+        # the lid gap is IRISD0 (the standard's iris diameter, by definition the distance between the lids),
+        # centred on the eye; the drawn iris is eye.iris_visible_diameter, wider, so the lids cover its rim
+        from facerender.face.build import recipe
+
+        er = recipe()["eye"]
+        assert p[top][1] - p[bot][1] == pytest.approx(er["iris_diameter"], rel=1e-9)
+        assert 2 * r_iris == pytest.approx(er.get("iris_visible_diameter", er["iris_diameter"]), rel=0.02)
         assert 0.5 * (p[top][1] + p[bot][1]) == pytest.approx(E[1], abs=1e-9)
         # pupil one third of the iris, gaze along +z
         assert r_pupil / r_iris == pytest.approx(1 / 3, rel=0.05)
@@ -185,23 +190,24 @@ def _iris_radius(model, key):
 
 def test_a_visible_iris_wider_than_the_lid_distance_keeps_the_lids_and_irisd(built):
     # recipe key eye.iris_visible_diameter: the drawn iris only; lids, feature points and IRISD0 stay
+    # (the shipped face draws it wider than the lids' distance; built again with them equal)
     import copy
 
     from facerender.face.build import recipe
 
     rec = copy.deepcopy(recipe())
-    assert "iris_visible_diameter" not in rec["eye"]  # the shipped face: lids tangent to the iris
-    rec["eye"]["iris_visible_diameter"] = rec["eye"]["iris_diameter"] + 0.0016
-    wide = FaceModel.build(rec, source="wide iris")
+    rec["eye"]["iris_visible_diameter"] = rec["eye"]["iris_diameter"]  # lids tangent to the iris
+    tangent = FaceModel.build(rec, source="tangent iris")
     for key in ("l", "r"):
-        assert _iris_radius(wide, key) == pytest.approx(_iris_radius(built, key) + 0.0008, rel=0.03)
-    assert fapu_mod.distances(wide.fapu)["IRISD0"] == fapu_mod.distances(built.fapu)["IRISD0"]
-    eyeballs = np.concatenate([built.regions["eyeball_l"], built.regions["eyeball_r"]])
-    rest = np.setdiff1d(np.arange(len(built.vertices)), eyeballs)
+        assert _iris_radius(tangent, key) == pytest.approx(rec["eye"]["iris_diameter"] / 2, rel=0.02)
+        assert _iris_radius(built, key) == pytest.approx(recipe()["eye"]["iris_visible_diameter"] / 2, rel=0.02)
+    assert fapu_mod.distances(built.fapu)["IRISD0"] == fapu_mod.distances(tangent.fapu)["IRISD0"]
+    eyeballs = np.concatenate([tangent.regions["eyeball_l"], tangent.regions["eyeball_r"]])
+    rest = np.setdiff1d(np.arange(len(tangent.vertices)), eyeballs)
     # skin, lids and every other part are the same arrays; only the eyeballs' rings and colours differ
-    assert np.array_equal(wide.vertices[rest], built.vertices[rest])
-    assert np.array_equal(wide.vertex_colors[rest], built.vertex_colors[rest])
-    assert not np.array_equal(wide.vertex_colors[eyeballs], built.vertex_colors[eyeballs])
+    assert np.array_equal(built.vertices[rest], tangent.vertices[rest])
+    assert np.array_equal(built.vertex_colors[rest], tangent.vertex_colors[rest])
+    assert not np.array_equal(built.vertex_colors[eyeballs], tangent.vertex_colors[eyeballs])
 
 
 def test_size_proportions_and_detail(model):
