@@ -201,12 +201,10 @@ def test_missing_model_files_skip_locally_and_fail_on_ci(tmp_path, monkeypatch):
 NAMES = {"neutral": "neutral", "joy": "happy", "sadness": "sad", "anger": "angry", "fear": "fear",
          "disgust": "disgust", "surprise": "surprise"}
 MIN_PROB, MIN_MARGIN = 0.4, 0.1  # the rule of tests/test_judge_expressions.py
-# Read otherwise on the face with human proportions (main at 68d790f, docs/judge.md): neutral -> surprise 0.83,
-# joy -> surprise 0.62, anger -> neutral 0.93, disgust -> angry 0.52 over disgust 0.45 (on the face before it,
-# 04dcb0c, disgust read right and anger read disgust). The face is being reworked; these are expected to
-# change, so they do not fail (xfail, not strict); sadness, fear and surprise held on both faces.
-NOT_YET = {"neutral": "reads surprise 0.83 (the neutral face's staring eyes)",
-           "disgust": "reads angry 0.92 (no nose-bridge wrinkles)"}
+# All seven asserted since look-readings (the iris drawn wider than the lids' distance, so the lids cover its
+# rim; disgust's mouth with fewer bared teeth): neutral read surprise 0.83 before (the whole iris circle
+# showing), disgust angry 0.92 (from its mouth). Both now read right at 496, 512 and 528 px (docs/judge.md).
+NOT_YET: dict[str, str] = {}
 
 
 @pytest.fixture(scope="module")
