@@ -288,7 +288,7 @@ def _flipped(m, verts) -> np.ndarray:
 # few per cent wider or narrower fold a few triangles in one state (changing face_width alone moves the
 # fold to another state: docs/face.md). Strict xfails, so a fix shows up as XPASS; refresh the list
 # with: python docs/identity_xfails.py (after a change of the face, the fields or the library).
-FOLDS_KNOWN = {"mei": {"fear"}}
+FOLDS_KNOWN = {"bruno": {"fear"}, "mei": {"fear"}}
 _FOLDS: dict = {}
 
 

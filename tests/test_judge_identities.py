@@ -24,21 +24,21 @@ IDENTITIES = sorted(shipped_dirs())
 # Measured misreadings (llvmpipe renders are byte-identical, so fer's readings are too): strict xfails, so
 # a change that fixes one shows up as XPASS and fails until it is taken off this list. What fer reads
 # instead, and why, is in docs/face.md (identities: what the judges read). NOT met: the target
-# is 7/7 front and >= 5/7 three-quarter on every identity. Measured on main at 35662d9 (the
-# proportioned face, creases, the re-tuned library); refresh with: python docs/identity_xfails.py
+# is 7/7 front and >= 5/7 three-quarter on every identity. Measured on branch look-readings (the iris
+# drawn wider than the lids, fear and disgust re-tuned); refresh with: python docs/identity_xfails.py
 FRONT_MISREAD: dict[str, set[str]] = {
-    'ada': {'surprise'},
-    'bruno': {'disgust', 'surprise'},
-    'chidi': {'disgust', 'fear', 'joy', 'sadness', 'surprise'},
-    'mei': {'disgust', 'sadness', 'surprise'},
-    'noor': {'disgust', 'joy', 'sadness', 'surprise'},
+    'ada': {'fear', 'surprise'},
+    'bruno': {'fear', 'surprise'},
+    'chidi': {'disgust', 'joy', 'sadness', 'surprise'},
+    'mei': {'disgust', 'fear', 'sadness', 'surprise'},
+    'noor': {'disgust', 'fear', 'joy', 'surprise'},
 }
 THREE_QUARTER_SHORT: set[str] = {'ada', 'bruno', 'chidi', 'mei', 'noor'}
 LANDMARKS_MISSED: dict[str, set[str]] = {
-    'bruno': {'smile', 'surprise'},
-    'chidi': {'blink', 'smile', 'surprise'},
+    'ada': {'smile'},
+    'bruno': {'surprise'},
+    'chidi': {'blink', 'surprise'},
     'mei': {'sadness'},
-    'noor': {'smile', 'surprise'},
 }
 
 
