@@ -341,8 +341,8 @@ def build(rec: dict | None = None) -> BuiltFace:
     # --- pivots: eyeball centres, the jaw hinge (in front of the ears), the head pivot 7.1
     hinge = [0.0, float(V[fp["10.7"], 1]) + 0.006, float(rec["ear"]["centre"][2]) + 0.018]
     fp_positions = {"7.1": [0.0, y_m - 0.006, -0.040]}
-    pivots = {"eye_l": {"centre": eyes["l"]["centre"], "radius": eyes["l"]["radius"]},
-              "eye_r": {"centre": eyes["r"]["centre"], "radius": eyes["r"]["radius"]},
+    pivots = {"eye_l": {"centre": eyes["l"]["centre"], "radius": eyes["l"]["radius"], "iris_radius": iris_d / 2},
+              "eye_r": {"centre": eyes["r"]["centre"], "radius": eyes["r"]["radius"], "iris_radius": iris_d / 2},
               "jaw_hinge": hinge}
     contours = {
         "lip_upper": [int(g[rm, cm0])] + mouth.upper.tolist() + [int(g[rm, cm1])],

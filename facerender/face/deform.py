@@ -184,9 +184,10 @@ class Deformer:
             nxy = np.linalg.norm(xy, axis=1, keepdims=True)
             u = np.where(nxy > 1e-12, xy / np.maximum(nxy, 1e-12), 0.0)
             R = float(piv["radius"]) if "radius" in piv else _median(r)
-            irisd0 = m.fapu["IRISD"] * 1024.0
-            gi = float(np.arcsin(min(0.99, irisd0 / 2 / R)))
-            gp = float(np.arcsin(min(0.99, irisd0 / 6 / R)))
+            # the drawn iris (pivot 'iris_radius'; without it, IRISD0/2: the lids' distance) and its pupil of 1/3
+            iris_r = float(piv.get("iris_radius", m.fapu["IRISD"] * 1024.0 / 2))
+            gi = float(np.arcsin(min(0.99, iris_r / R)))
+            gp = float(np.arcsin(min(0.99, iris_r / 3 / R)))
             self.eyes.append({"ids": ids, "E": E, "local": local, "r": r, "gamma": gamma, "u": u, "gi": gi, "gp": gp,
                               "yaw": I[yaw], "pitch": I[pitch], "dil": I[dil]})
 
