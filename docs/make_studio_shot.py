@@ -13,10 +13,8 @@ from pathlib import Path
 from playwright.sync_api import sync_playwright
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from facerender.studio.launch import CHROMIUM_ENV, find_chromium, running_studio  # noqa: E402
+from facerender.studio.launch import CHROMIUM_ARGS, CHROMIUM_ENV, find_chromium, running_studio  # noqa: E402
 
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 OUT = Path(__file__).resolve().parent / "studio.png"
 SIZE = 384
 
@@ -33,7 +31,7 @@ def chromium() -> str:
 def main() -> None:
     browser = chromium()
     with running_studio() as url, sync_playwright() as pw, tempfile.TemporaryDirectory() as profile:
-        ctx = pw.chromium.launch_persistent_context(profile, executable_path=browser, args=ARGS,
+        ctx = pw.chromium.launch_persistent_context(profile, executable_path=browser, args=list(CHROMIUM_ARGS),
                                                     headless=True, bypass_csp=True,
                                                     viewport={"width": 1400, "height": 900})
         page = ctx.new_page()
