@@ -20,18 +20,9 @@ import numpy as np
 
 from facerender import domains, faps
 from facerender.algebra import add_batch, amplify_batch, overlap_batch, sum_weights
+from timing import best_time  # benchmarks/timing.py (this script's folder)
 
 N = faps.N_FAPS
-
-
-def best_time(fn, repeat: int, clock=time.perf_counter) -> float:
-    fn()  # warm up (allocations, caches)
-    times = []
-    for _ in range(repeat):
-        t0 = clock()
-        fn()
-        times.append(clock() - t0)
-    return min(times)
 
 
 # ---- the baseline: what one writes without numpy batches -----------------------------------------

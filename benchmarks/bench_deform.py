@@ -15,18 +15,10 @@ import numpy as np
 from facerender import faps
 from facerender.face.deform import deform, deformer
 from facerender.face.model import FaceModel
+from timing import best_time  # benchmarks/timing.py (this script's folder)
 
 FRAMES = 250
 REPEATS = 5
-
-
-def best_of(fn) -> float:
-    times = []
-    for _ in range(REPEATS):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
 
 
 def main() -> None:
@@ -48,11 +40,11 @@ def main() -> None:
     rotations = np.where(rotation_like[None, :], everything, 0.0)
 
     v = model.vertices
-    floor = best_of(lambda: [v.copy() for _ in range(FRAMES)]) / FRAMES
+    floor = best_time(lambda: [v.copy() for _ in range(FRAMES)], REPEATS, warm_up=False) / FRAMES
     rows = [("floor: copy of the vertex array", floor)]
     for name, batch in (("all translational FAPs", translations), ("rotation steps only", rotations),
                         ("all 66 FAPs", everything)):
-        t = best_of(lambda: deform(model, batch)) / FRAMES
+        t = best_time(lambda: deform(model, batch), REPEATS, warm_up=False) / FRAMES
         rows.append((name, t))
     print(f"face: {len(v)} vertices, {len(model.faces)} faces; deformer set-up {setup * 1e3:.0f} ms "
           f"(once per model; fields from: {d.fields_source})")

@@ -18,16 +18,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from facerender import golden as G  # noqa: E402
-
-
-def best_of(repeat: int, fn) -> float:
-    """Smallest wall time of ``repeat`` calls (the least disturbed run), in seconds."""
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+from timing import best_time  # benchmarks/timing.py (this script's folder)  # noqa: E402
 
 
 def sensitivity(size: int = 256) -> None:
@@ -78,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     if not names:
         print(f"no goldens in {args.directory}")
         return 1
-    t_load = best_of(args.repeat, lambda: [store.load(n) for n in names])
+    t_load = best_time(lambda: [store.load(n) for n in names], args.repeat, warm_up=False)
     goldens = [store.load(n) for n in names]
 
     t0 = time.perf_counter()
@@ -105,10 +96,10 @@ def main(argv: list[str] | None = None) -> int:
         return [G.compare(c, g.image, tier=2) for c, g in zip(copies, goldens)]
 
     res1, res2 = tier1(), tier2()
-    t1 = best_of(args.repeat, tier1)
-    t2 = best_of(args.repeat, tier2)
-    t1s = best_of(args.repeat, tier1_same)
-    t2s = best_of(args.repeat, tier2_same)
+    t1 = best_time(tier1, args.repeat, warm_up=False)
+    t2 = best_time(tier2, args.repeat, warm_up=False)
+    t1s = best_time(tier1_same, args.repeat, warm_up=False)
+    t2s = best_time(tier2_same, args.repeat, warm_up=False)
     n = len(names)
     px = sum(g.image.shape[0] * g.image.shape[1] for g in goldens)
     print(f"golden set: {n} goldens in {args.directory}, {px / 1e6:.2f} Mpx in total")

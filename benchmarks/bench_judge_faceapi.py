@@ -12,23 +12,13 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import time
 from unittest import mock
 
 import numpy as np
 from skimage import data
 
 from facerender.judge.faceapi import expression, layers, ssd
-
-
-def best_time(fn, repeat: int) -> float:
-    fn()  # warm up (weights, caches)
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+from timing import best_time  # benchmarks/timing.py (this script's folder)
 
 
 # ---- the baseline: convolution over strided patch views -------------------------------------------

@@ -24,7 +24,6 @@ import argparse
 import os
 import platform
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
@@ -33,18 +32,9 @@ from facerender import domains, masks
 from facerender.animate import envelope
 from facerender.fapfile import read_fap, write_fap
 from facerender.library import default_library
+from timing import best_time  # benchmarks/timing.py (this script's folder)
 from facerender.streams import Stream, evaluate
 from facerender.streams.frameops import Operators, StreamLayer
-
-
-def best(fn, repeat: int) -> float:
-    fn()
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def talk_values(seconds: float, fps: float) -> np.ndarray:
@@ -100,11 +90,11 @@ def main() -> None:
             _read_fap.cache_clear()
             return run_sentence()
 
-        t_read = best(lambda: read_fap(take), args.repeat)
-        t_first = best(run_first, args.repeat)
-        t_sentence = best(run_sentence, args.repeat)
-        t_ops = best(run_ops, args.repeat)
-        t_numpy = best(run_numpy, args.repeat)
+        t_read = best_time(lambda: read_fap(take), args.repeat)
+        t_first = best_time(run_first, args.repeat)
+        t_sentence = best_time(run_sentence, args.repeat)
+        t_ops = best_time(run_ops, args.repeat)
+        t_numpy = best_time(run_numpy, args.repeat)
     print(f"facerender streams benchmark: {T:g} s at {fps:g} fps = {len(ref)} frames; "
           f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, numpy {np.__version__}")
     print(f"  read .fap          {t_read * 1e3:8.2f} ms")
