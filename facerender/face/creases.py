@@ -100,12 +100,14 @@ def nasolabial_lines(model, v: np.ndarray, spec: dict) -> tuple[np.ndarray, np.n
         t = np.linspace(0.0, 1.0, 65)[:, None]
         curve = (1 - t) ** 2 * a + 2 * (1 - t) * t * c + t ** 2 * b
         tangent = 2 * (1 - t) * (c - a) + 2 * t * (b - c)
-        sel = np.nonzero(mask & (s * v[:, 0] > 0))[0]
+        hw = spec["half_width_MW"] * mw  # only vertices within reach of the curve (its box widened by hw)
+        near = np.all((v[:, :2] > curve.min(axis=0) - hw) & (v[:, :2] < curve.max(axis=0) + hw), axis=1)
+        sel = np.nonzero(mask & (s * v[:, 0] > 0) & near)[0]
         d = np.linalg.norm(v[sel, None, :2] - curve[None], axis=2)
         k = np.argmin(d, axis=1)
         tk = t[k, 0]
         ends = raised_cosine(np.maximum(np.abs(tk - 0.5) - 0.3, 0.0) / 0.2)
-        out[sel] = raised_cosine(d[np.arange(len(sel)), k] / (spec["half_width_MW"] * mw)) * ends
+        out[sel] = raised_cosine(d[np.arange(len(sel)), k] / hw) * ends
         angle[sel] = np.arctan2(tangent[k, 1], tangent[k, 0]) + np.pi / 2
     return out, angle
 
