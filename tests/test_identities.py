@@ -351,6 +351,11 @@ def test_identity_field_caches_go_beside_them_in_a_checkout_and_to_the_user_cach
     reads, write = basis._cache_paths(SimpleNamespace(source=str(mine / "face.ply")), "ab" * 32)
     assert reads == [mine / basis.CACHE_NAME, tmp_path / "user" / "fields" / ("ab" * 16) / basis.CACHE_NAME]
     assert write == reads[1]
+    # ... and its levels of detail go beside the fields (the key places them; without it they were never cached)
+    from facerender.face import lod
+
+    lreads, lwrite = lod._cache_paths(SimpleNamespace(source=str(mine / "face.ply")), "ab" * 32)
+    assert lreads == [p.with_name(lod.CACHE_NAME) for p in reads] and lwrite == write.with_name(lod.CACHE_NAME)
     # a user's own mesh (no identity.json) keeps its fields in memory, as before
     other = tmp_path / "other"
     other.mkdir()

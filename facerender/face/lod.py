@@ -183,11 +183,12 @@ def _unpack(z) -> dict[str, RenderMesh]:
                                levels.get(str(n), {}).get("normals") == "full") for n in z["names"]}
 
 
-def _cache_paths(model) -> tuple[list[Path], Path | None]:
-    """The field cache's places (``basis._cache_paths``) with this cache's file name."""
+def _cache_paths(model, key: str) -> tuple[list[Path], Path | None]:
+    """The field cache's places (``basis._cache_paths``, which needs the key to place a user's identity
+    folder's cache) with this cache's file name."""
     from .basis import _cache_paths as field_paths
 
-    reads, write = field_paths(model)
+    reads, write = field_paths(model, key)
     return [p.with_name(CACHE_NAME) for p in reads], (write.with_name(CACHE_NAME) if write is not None else None)
 
 
@@ -198,7 +199,7 @@ def load_levels(model, rebuild: bool = False) -> tuple[dict[str, RenderMesh], st
     if cached is not None and not rebuild:
         return cached
     key = lod_key(model)
-    reads, write = _cache_paths(model)
+    reads, write = _cache_paths(model, key)
     result = None
     if not rebuild:
         for path in reads:
