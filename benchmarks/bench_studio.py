@@ -3,8 +3,9 @@
 Measured in one run on this machine, each way of drawing a drag preview against the others:
   draft  what the page asks for while a slider moves now: data/studio.json's draft (the lightest level of
          detail, no MSAA, JPEG);
-  auto   what it asked for before: the lighter render mesh chosen by size (medium at 384 px), 4x MSAA, fast PNG;
-  full   the CLI's picture (full mesh, 4x MSAA), as a fast PNG (the page shows the CLI's PNG on release).
+  auto   what it asked for before: the lighter render mesh chosen by size (medium at 384 px), 4x MSAA;
+  full   the CLI's picture (full mesh, 4x MSAA); both now sent as the CLI's PNG (the server's encoding,
+         which the renderer-alone figure uses too).
 Three numbers for each:
   1. the renderer alone (deform + draw + read back + encode) of a changing state in this process, with its
      CPU time per frame (llvmpipe's threads included);
@@ -28,7 +29,6 @@ counted. The issue's target: >= 10 updates/s at 384 px, in the real browser drag
 from __future__ import annotations
 
 import argparse
-import io
 import json
 import math
 import os
@@ -57,7 +57,7 @@ def floor(size: int, seconds: float, mode: str) -> dict:
     from facerender.studio import session as ses
 
     quality, how = ses.preview_quality(request_for(mode))
-    encode = (lambda im: ses.encode_preview(im, "draft")) if quality == "draft" else _fast_png
+    encode = lambda im: ses.encode_preview(im, quality)  # noqa: E731 - the server's own encoding of this mode
     r = Renderer()
     try:
         base = evaluate("smile").values.copy()
@@ -72,14 +72,6 @@ def floor(size: int, seconds: float, mode: str) -> dict:
         return {"fps": n / wall, "cpu_ms": 1000 * cpu / n}
     finally:
         r.close()
-
-
-def _fast_png(image) -> bytes:
-    from PIL import Image
-
-    buf = io.BytesIO()
-    Image.fromarray(image).save(buf, format="PNG", compress_level=1)
-    return buf.getvalue()
 
 
 # -- CPU time of this process tree (the studio server, chromium, Playwright's driver) ------------------------

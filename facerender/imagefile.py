@@ -6,6 +6,7 @@ the output explicitly, so replacing that one file is intended; nothing else is t
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 import tempfile
 from pathlib import Path
@@ -79,8 +80,9 @@ def _as_image(array: np.ndarray, what: str = "image") -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
-def write_png(path: str | os.PathLike, image: np.ndarray, text: dict[str, str] | None = None) -> Path:
-    """Write an RGB or RGBA uint8 array as PNG (optional text chunks), atomically. Returns the path."""
+def png_bytes(image: np.ndarray, text: dict[str, str] | None = None) -> bytes:
+    """The bytes ``write_png`` writes for an RGB or RGBA uint8 array (optional text chunks): the one PNG
+    encoding of facerender (the CLI, batch records and the studio's full previews and exports)."""
     from PIL import Image, PngImagePlugin
 
     img = _as_image(image)
@@ -89,8 +91,16 @@ def write_png(path: str | os.PathLike, image: np.ndarray, text: dict[str, str] |
         info = PngImagePlugin.PngInfo()
         for key, value in text.items():
             info.add_text(str(key), str(value))
+    buf = io.BytesIO()
+    Image.fromarray(img).save(buf, format="PNG", pnginfo=info)
+    return buf.getvalue()
+
+
+def write_png(path: str | os.PathLike, image: np.ndarray, text: dict[str, str] | None = None) -> Path:
+    """Write an RGB or RGBA uint8 array as PNG (optional text chunks), atomically. Returns the path."""
+    data = png_bytes(image, text)
     with atomic_path(path, (".png",)) as tmp:
-        Image.fromarray(img).save(tmp, format="PNG", pnginfo=info)
+        Path(tmp).write_bytes(data)
     return Path(path)
 
 

@@ -644,8 +644,6 @@ class Renderer:
                        self._colours, self._material, rest=self._rest, lines=self._lines)
         self._meshes = {"full": full}
         self._active = full
-        self._faces = full.faces
-        self._normals = full.normals
         self._scene = _ordered_scene_class(pyrender)(bg_color=[1.0, 1.0, 1.0, 1.0], ambient_light=presets()["ambient"])
         self._scene.add(full.mesh)
         cam = presets()["camera"]

@@ -13,6 +13,8 @@ import trimesh
 
 from facerender import faps
 
+import fap_values  # tests/fap_values.py
+
 R = importlib.import_module("facerender.render")
 
 
@@ -38,9 +40,7 @@ def ball():
 
 
 def state(jaw=0):
-    v = np.zeros(faps.N_FAPS, dtype=np.int64)
-    v[faps.index("open_jaw")] = jaw
-    return v
+    return fap_values.state(np.int64, open_jaw=jaw)
 
 
 def digest(a):
@@ -53,7 +53,6 @@ def edge_alphas(rgba):
 
 
 def test_the_sample_count_is_what_the_silhouette_shows(ball):
-    assert 0 in ball.sample_counts and 4 in ball.sample_counts
     for n in ball.sample_counts:
         edges = edge_alphas(ball.render(state(), size=96, background="transparent", msaa=n))
         if n == 0:

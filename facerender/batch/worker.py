@@ -7,7 +7,6 @@ writes the files, so workers need no shared file system and a worker killed mid-
 """
 from __future__ import annotations
 
-import io
 import os
 from typing import Any
 
@@ -41,20 +40,12 @@ def signature() -> dict[str, str]:
     return _signature
 
 
-def encode_png(image) -> bytes:
-    """PNG bytes of an RGB(A) uint8 image, as ``imagefile.write_png`` writes them (Pillow, defaults)."""
-    from PIL import Image
-
-    buf = io.BytesIO()
-    Image.fromarray(image).save(buf, format="PNG")
-    return buf.getvalue()
-
-
 def render_rows(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Render each task with this process's renderer: {name, png, pixel_hash, signature} or {name, error}."""
     import numpy as np
 
     from ..errors import FacerenderError
+    from ..imagefile import png_bytes
     from ..render import get_renderer
     from .records import image_hash
 
@@ -65,7 +56,7 @@ def render_rows(tasks: list[dict[str, Any]]) -> list[dict[str, Any]]:
             renderer = get_renderer(_settings["backend"], model=task.get("model"))
             image = renderer.render(np.asarray(task["values"], dtype=np.int64), size=tuple(task["size"]),
                                     view=task["view"], background=task["background"])
-            out.append({"name": task["name"], "png": encode_png(image), "pixel_hash": image_hash(image),
+            out.append({"name": task["name"], "png": png_bytes(image), "pixel_hash": image_hash(image),
                         "signature": sig})
         except FacerenderError as exc:
             out.append({"name": task["name"], "error": str(exc)})

@@ -188,10 +188,11 @@ def encode_preview(image: np.ndarray, quality: str = "full") -> tuple[bytes, str
     quarter of a fast PNG's bytes), or a fast PNG when it has an alpha channel."""
     from PIL import Image
 
-    buf = io.BytesIO()
+    from ..imagefile import png_bytes
+
     if quality != "draft":
-        Image.fromarray(image).save(buf, format="PNG")  # as imagefile.write_png saves it (no text chunks)
-        return buf.getvalue(), "image/png"
+        return png_bytes(image), "image/png"
+    buf = io.BytesIO()
     draft = presets()["draft"]
     if draft["format"] == "jpeg" and image.shape[-1] == 3:
         Image.fromarray(image).save(buf, format="JPEG", quality=int(draft["jpeg_quality"]))
@@ -202,14 +203,10 @@ def encode_preview(image: np.ndarray, quality: str = "full") -> tuple[bytes, str
 
 def export_png(renderer, values: np.ndarray, view: dict) -> bytes:
     """The PNG ``facerender render`` writes for the same state, view and size, byte for byte
-    (the same pixels through the CLI's own ``write_png``)."""
-    from ..imagefile import write_png
+    (the same pixels through the CLI's own PNG encoding, ``imagefile.png_bytes``)."""
+    from ..imagefile import png_bytes
 
-    image = renderer.render(values, **view)
-    with tempfile.TemporaryDirectory(prefix="facerender-studio-") as tmp:
-        path = Path(tmp) / "export.png"
-        write_png(path, image)
-        return path.read_bytes()
+    return png_bytes(renderer.render(values, **view))
 
 
 def fap_bytes(values: np.ndarray, fps: float, name: str) -> bytes:
