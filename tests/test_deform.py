@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from facerender import faps
+from facerender.language import Definition
 from facerender.face.deform import DeformError, deform, deformer, out_of_range
 from facerender.face.fields import falloff_table
 from facerender.face.model import FaceModel
@@ -97,12 +98,10 @@ def test_library_states_stay_within_the_follow_dead_zones(model):
     d = deformer(model)
     rows = []
     for name in lib.names():
-        if name.startswith("AU"):
-            continue
-        try:
-            rows.append(np.asarray(lib.state(name).values, dtype=np.float64))
-        except Exception:  # a word that needs arguments (asym(E), ...)
-            continue
+        entry = lib[name]
+        if name.startswith("AU") or (isinstance(entry, Definition) and any(p.default is None for p in entry.params)):
+            continue  # the FACS entries; and the words that need an argument (asym(E), ...)
+        rows.append(np.asarray(lib.state(name).values, dtype=np.float64))
     V = np.array(rows)
     assert len(V) > 20
     assert d.follow(V) is V

@@ -122,7 +122,7 @@ def test_model_list_names_every_shipped_identity_with_its_vertex_count():
     rows = {e.name: e for e in list_models()}
     assert rows["default"].vertices == FaceModel.default().n_vertices
     for n in SHIPPED:
-        assert rows[n].vertices == json.loads((MODELS_DIR / n / "face.json").read_text())["counts"]["vertices"]
+        assert rows[n].vertices == resolve_model(n).n_vertices  # the listed count is the loaded mesh's
         assert rows[n].description == read_identity(MODELS_DIR / n / IDENTITY_NAME).description != ""
     code, out = run("model", "list")
     assert code == 0, out
@@ -374,9 +374,13 @@ def test_sheet_animate_figures_and_batch_take_model(tmp_path):
     for stem in ("s_{}.png", "f_{}/fig2.png"):
         a, b = read_png(tmp_path / stem.format("id")), read_png(tmp_path / stem.format("def"))
         assert a.shape == b.shape and (a != b).any(), stem
-    code, out = run("animate", "joy", "--model", name, "--size", "32", "--fps", "10", "--onset", "0.1",
-                    "--hold", "0", "--offset", "0.1", "-o", str(tmp_path / "a.gif"))
-    assert code == 0 and (tmp_path / "a.gif").is_file(), out
+    for model, gif in ((name, "a.gif"), ("default", "a_def.gif")):
+        code, out = run("animate", "joy", "--model", model, "--size", "32", "--fps", "10", "--onset", "0.1",
+                        "--hold", "0", "--offset", "0.1", "-o", str(tmp_path / gif))
+        assert code == 0 and (tmp_path / gif).is_file(), out
+    import imageio.v3 as iio
+
+    assert (iio.imread(tmp_path / "a.gif") != iio.imread(tmp_path / "a_def.gif")).any()  # that face's frames
     code, out = run("animate", "joy", "--model", "nobody", "-o", str(tmp_path / "b.gif"))
     assert code != 0 and "unknown model" in out and not (tmp_path / "b.gif").exists()
     (tmp_path / "m.csv").write_text("name,sentence,size\nj,joy,32\n")
@@ -385,3 +389,8 @@ def test_sheet_animate_figures_and_batch_take_model(tmp_path):
     assert code == 0, out
     rec = json.loads((tmp_path / "out" / "batch.jsonl").read_text().splitlines()[-1])
     assert rec["inputs"]["model"] == name
+    code, out = run("batch", "run", str(tmp_path / "m.csv"), "-o", str(tmp_path / "out_def"), "--workers", "1",
+                    "--no-progress")
+    assert code == 0, out
+    rec_def = json.loads((tmp_path / "out_def" / "batch.jsonl").read_text().splitlines()[-1])
+    assert rec["pixel_hash"] != rec_def["pixel_hash"]  # the picture is that face's, not only the record

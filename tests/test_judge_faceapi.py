@@ -218,7 +218,7 @@ def front():
 
 
 @pytest.mark.parametrize("expression_name", [
-    pytest.param(n, marks=pytest.mark.xfail(strict=False, reason=f"face-api: {NOT_YET[n]}"))
+    pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=f"face-api: {NOT_YET[n]}"))
     if n in NOT_YET else n for n in NAMES])
 def test_face_api_names_the_expression(front, expression_name):
     r = front[expression_name].faceapi
