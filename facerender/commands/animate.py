@@ -5,7 +5,7 @@ import click
 
 from ._output import overwrite_option, refuse_existing
 from ._state import SentenceCommand, StateInputError, resolve_state, state_options
-from .model import model_option
+from .model import detail_option, model_option, resolve_model_option
 
 FORMATS = (".gif", ".mp4", ".fap", ".glb")
 
@@ -36,9 +36,7 @@ FORMATS = (".gif", ".mp4", ".fap", ".glb")
               help="Headless OpenGL backend (mesa = EGL on Mesa's llvmpipe even where a GPU is present).")
 @click.option("--device", default=None, metavar="N|gpu|software",
               help="EGL device to render on (default: FACERENDER_EGL_DEVICE, else the first GPU, else llvmpipe).")
-@click.option("--detail", default="full", show_default=True, metavar="full|auto|LEVEL",
-              help="Render mesh: full (the face's own), auto (a lighter level of detail chosen by the size, "
-                   "faster, for previews: the judges read it differently, docs/face.md) or a level of data/lod.json (low, medium).")
+@detail_option
 @overwrite_option("OUTPUT", alias="--no-overwrite", alias_means=False)
 @model_option
 @state_options
@@ -78,11 +76,7 @@ def animate(expr, output, fap_file, blendshape_file, onset, hold, offset, fps, e
     if sum(map(bool, (fap_file, blendshape_file, expr or faps_text))) > 1:
         raise click.UsageError("give one source: EXPR/--faps, --fap FILE or --blendshapes FILE, not both")
     refuse_existing(out, overwrite)
-    face = None
-    if model_spec is not None:
-        from ..face.registry import resolve_model
-
-        face = resolve_model(model_spec)  # an unknown model fails before any frame is made
+    face = resolve_model_option(model_spec)
     if blendshape_file:
         from ..interop import blendshapes
 

@@ -9,7 +9,7 @@ import click
 
 from .. import golden as G
 from ._output import overwrite_option, refuse_existing
-from .model import model_option
+from .model import model_option, resolve_model_option
 
 
 def _thresholds(ssim_min: float | None, max_bad_pixels: int | None) -> G.Thresholds:
@@ -167,11 +167,7 @@ def paper(out_dir: Path, only: tuple[str, ...], panel_size: int, overwrite: bool
     """
     from .. import figures as F
 
-    face = None
-    if model_spec is not None:
-        from ..face.registry import resolve_model
-
-        face = resolve_model(model_spec)  # an unknown model fails before anything is rendered
+    face = resolve_model_option(model_spec)
     ids = list(only) or list(F.figure_ids())
     for fid in ids:
         F.spec(fid)  # unknown ids fail before anything is rendered

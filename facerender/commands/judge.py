@@ -5,7 +5,7 @@ import click
 
 from ..errors import FacerenderError
 from ._state import SentenceCommand, load_library
-from .model import model_option
+from .model import model_option, resolve_model_option
 
 VIEW_HELP = "front, three-quarter-left, three-quarter-right, profile-left or profile-right"
 
@@ -147,11 +147,7 @@ def judge(items, basic, size, view, judge_name, fallback_boxes, as_json, library
         items += [e.name for e in load_library(library_files).expressions() if e.kind == "basic"]
     if not items:
         raise click.UsageError("give image files or expression sentences, or --basic")
-    face = None
-    if model_spec is not None:
-        from ..face.registry import resolve_model
-
-        face = resolve_model(model_spec)  # an unknown model fails before anything is judged
+    face = resolve_model_option(model_spec)
     inputs = _inputs(items, library_files)
     for label, v in _verdicts(inputs, size, view, fallback_boxes, judge_name, model=face):
         if as_json:

@@ -35,6 +35,22 @@ def model_option(func):
     return click.option("--model", "model_spec", default=None, metavar="NAME|DIR", help=MODEL_HELP)(func)
 
 
+detail_option = click.option(
+    "--detail", default="full", show_default=True, metavar="full|auto|LEVEL",
+    help="Render mesh: full (the face's own), auto (a lighter level of detail chosen by the size, faster, for "
+         "previews: the judges read it differently, docs/face.md) or a level of data/lod.json (low, medium).")
+
+
+def resolve_model_option(model_spec):
+    """The face model --model names (None: the default face), resolved before anything is rendered, so an
+    unknown model fails first."""
+    if model_spec is None:
+        return None
+    from ..face.registry import resolve_model
+
+    return resolve_model(model_spec)
+
+
 _user_model = [
     model_option,
     click.option("--mesh", type=click.Path(dir_okay=False), help="A user's mesh (anything trimesh reads)."),

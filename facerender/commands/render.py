@@ -5,7 +5,7 @@ import click
 
 from ._output import overwrite_option, refuse_existing
 from ._state import SentenceCommand, resolve_state, state_options
-from .model import model_option
+from .model import detail_option, model_option, resolve_model_option
 
 VIEW_HELP = "front, three-quarter-left, three-quarter-right, profile-left or profile-right"
 
@@ -34,9 +34,7 @@ def _render_options(func):
                           "mesa = EGL on Mesa's llvmpipe even where a GPU is present."),
         click.option("--device", default=None, metavar="N|gpu|software",
                      help="EGL device to render on (default: FACERENDER_EGL_DEVICE, else the first GPU, else llvmpipe)."),
-        click.option("--detail", default="full", show_default=True, metavar="full|auto|LEVEL",
-                     help="Render mesh: full (the face's own), auto (a lighter level of detail chosen by the size, "
-                          "faster, for previews: the judges read it differently, docs/face.md) or a level of data/lod.json (low, medium)."),
+        detail_option,
         model_option,
     ]):
         func = option(func)
@@ -68,27 +66,18 @@ def render(expr, output, size, view, background, backend, device, detail, faps_t
       facerender render "0.5 * joy" --view three-quarter-left --background transparent -o joy34.png
       facerender render joy -o joy.png --overwrite       # replace joy.png (refused without the flag)
     """
-    from ..render import get_renderer, parse_background
+    from ..render import get_renderer
     from ..render import render as render_state
     from ..imagefile import write_png
 
     _validate(size, view, background, detail)
     _check_output(output, overwrite)
-    face = _face(model_spec)
+    face = resolve_model_option(model_spec)
     state = resolve_state(expr, faps_text, library_files, domain, on_range)
     image = render_state(state, size=size, view=view, background=background, backend=backend, device=device,
                          detail=detail, model=face)
     write_png(output, image)
     click.echo(f"wrote {output} ({image.shape[1]}x{image.shape[0]}, {get_renderer(model=face).backend})")
-
-
-def _face(model_spec):
-    """The face model --model names (None: the default face), resolved before anything is rendered."""
-    if model_spec is None:
-        return None
-    from ..face.registry import resolve_model
-
-    return resolve_model(model_spec)
 
 
 @click.command("sheet", cls=SentenceCommand)
@@ -110,7 +99,7 @@ def sheet(exprs, output, size, view, background, backend, device, detail, labels
       facerender sheet joy "0.5 * joy" "2 * joy" -o amounts.png --size 256
       facerender sheet neutral joy anger --model ada -o ada.png
     """
-    from ..render import get_renderer, parse_background
+    from ..render import parse_background
     from ..render import render as render_state
     from ..imagefile import write_png
     from ..sheet import make_sheet
@@ -120,7 +109,7 @@ def sheet(exprs, output, size, view, background, backend, device, detail, labels
     _check_output(output, overwrite)
     if not exprs and not faps_text:
         raise click.UsageError("give at least one EXPR (or --faps)")
-    face = _face(model_spec)
+    face = resolve_model_option(model_spec)
     library = load_library(library_files)
     items = list(exprs) or [None]
     states = [resolve_state(e, faps_text, library=library, domain=domain, on_range=on_range) for e in items]
