@@ -1,5 +1,5 @@
 """Shared by the judge tests: skip when the judge packages are missing, except on CI (CI=true), where a
-missing judge is a broken install and must fail."""
+missing judge is a broken install and must fail; and the one rule by which a judge names an expression."""
 import os
 
 import pytest
@@ -8,14 +8,23 @@ from facerender.judge import missing
 from facerender.judge.deps import INSTALL
 
 
-def require_judge() -> None:
-    gone = missing()
-    if not gone:
-        return
-    message = f"judge packages missing: {', '.join(gone)} (install: {INSTALL})"
+# The label each judge (under fer's names) must give each basic expression, and the issue's bar for it.
+NAMES = {"neutral": "neutral", "joy": "happy", "sadness": "sad", "anger": "angry", "fear": "fear",
+         "disgust": "disgust", "surprise": "surprise"}
+MIN_PROB, MIN_MARGIN = 0.4, 0.1
+
+
+def skip_or_fail(message: str) -> None:
+    """Skip here; fail on CI, where a missing judge is a broken install."""
     if os.environ.get("CI") == "true":
         pytest.fail(message + " -- CI must install them")
     pytest.skip(message)
+
+
+def require_judge() -> None:
+    gone = missing()
+    if gone:
+        skip_or_fail(f"judge packages missing: {', '.join(gone)} (install: {INSTALL})")
 
 
 def require_faceapi() -> None:
@@ -26,6 +35,4 @@ def require_faceapi() -> None:
     try:
         model_folder()
     except JudgeUnavailable as exc:
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"{exc} -- CI must install them")
-        pytest.skip(str(exc))
+        skip_or_fail(str(exc))

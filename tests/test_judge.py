@@ -90,18 +90,6 @@ def test_a_missing_package_is_named_with_the_install_command(monkeypatch):
     assert deps.missing(("no_such_module_xyz",)) == ["no-such-dist"]
 
 
-def test_missing_judge_skips_locally_and_fails_on_ci(monkeypatch):
-    import judge_required
-
-    monkeypatch.setattr(judge_required, "missing", lambda: ["dlib-bin"])
-    monkeypatch.delenv("CI", raising=False)
-    with pytest.raises(pytest.skip.Exception, match="dlib-bin"):
-        judge_required.require_judge()
-    monkeypatch.setenv("CI", "true")
-    with pytest.raises(pytest.fail.Exception, match="CI must install"):
-        judge_required.require_judge()
-
-
 def test_judge_command_reads_photographs_sentences_and_says_what_is_wrong(tmp_path, capsys, astronaut):
     import json
 

@@ -8,16 +8,13 @@ The judges themselves are checked on real photographs in test_judge.py.
 """
 import pytest
 
-from judge_required import require_judge
+from judge_required import MIN_MARGIN, MIN_PROB, NAMES, require_judge
 
 require_judge()
 
 from facerender.judge import judge_state  # noqa: E402
 
 SIZE = 512
-NAMES = {"neutral": "neutral", "joy": "happy", "sadness": "sad", "anger": "angry", "fear": "fear",
-         "disgust": "disgust", "surprise": "surprise"}
-MIN_PROB, MIN_MARGIN = 0.4, 0.1
 
 
 @pytest.fixture(scope="module")

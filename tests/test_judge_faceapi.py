@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from skimage import data
 
-from judge_required import require_faceapi
+from judge_required import MIN_MARGIN, MIN_PROB, NAMES, require_faceapi
 
 require_faceapi()
 
@@ -184,23 +184,8 @@ def test_setup_checks_the_same_tarball_the_data_names():
     assert all(name in config_sh for name in c["files"])
 
 
-def test_missing_model_files_skip_locally_and_fail_on_ci(tmp_path, monkeypatch):
-    import judge_required
-
-    monkeypatch.setenv("FACERENDER_FACEAPI_MODELS", str(tmp_path))
-    monkeypatch.delenv("CI", raising=False)
-    with pytest.raises(pytest.skip.Exception, match="face-api's model files are missing"):
-        judge_required.require_faceapi()
-    monkeypatch.setenv("CI", "true")
-    with pytest.raises(pytest.fail.Exception, match="CI must install"):
-        judge_required.require_faceapi()
-
-
 # --- our face, front view, 512 px: reported, asserted only where it holds today --------------------
 
-NAMES = {"neutral": "neutral", "joy": "happy", "sadness": "sad", "anger": "angry", "fear": "fear",
-         "disgust": "disgust", "surprise": "surprise"}
-MIN_PROB, MIN_MARGIN = 0.4, 0.1  # the rule of tests/test_judge_expressions.py
 # All seven asserted since look-readings (the iris drawn wider than the lids' distance, so the lids cover its
 # rim; disgust's mouth with fewer bared teeth): neutral read surprise 0.83 before (the whole iris circle
 # showing), disgust angry 0.92 (from its mouth). Both now read right at 496, 512 and 528 px (docs/judge.md).

@@ -8,7 +8,7 @@ run says what fer saw.
 """
 import pytest
 
-from judge_required import require_judge
+from judge_required import MIN_MARGIN, MIN_PROB, NAMES, require_judge
 
 require_judge()
 
@@ -17,9 +17,6 @@ from facerender.judge import judge_state  # noqa: E402
 from facerender.render import get_renderer  # noqa: E402
 
 SIZE = 512
-NAMES = {"neutral": "neutral", "joy": "happy", "sadness": "sad", "anger": "angry", "fear": "fear",
-         "disgust": "disgust", "surprise": "surprise"}
-MIN_PROB, MIN_MARGIN = 0.4, 0.1
 THREE_QUARTER_MIN = 5
 IDENTITIES = sorted(shipped_dirs())
 
