@@ -107,6 +107,7 @@ def worker(backend: str, sizes: list[int], frames: int, repeats: int, details: l
             floor_cpu.append(c1 - c0)
             for d in details:
                 r._meshes[used[d]].last_values = None  # never skip the deform and upload
+                r._deformed = None
                 w0, c0 = time.perf_counter(), time.process_time()
                 r.render(anim[k % len(anim)], size=size, detail=d)  # deform + normals + upload + render + read
                 w1, c1 = time.perf_counter(), time.process_time()

@@ -595,6 +595,7 @@ class Renderer:
             raise RenderError("a custom model needs its deform function: Renderer(model=m, deform_fn=f)")
         self.model = model
         self._deform = deform_fn
+        self._deformed: tuple[np.ndarray, np.ndarray] | None = None  # (values, vertices) of the last deform
         self._thread = threading.get_ident()
         self._thread_name = threading.current_thread().name
         self._pid = os.getpid()
@@ -669,13 +670,14 @@ class Renderer:
         """The GL vertex buffer of the render mesh drawn last (rewritten in place every frame)."""
         return self._active.buffer
 
-    @property
-    def _last_values(self) -> np.ndarray | None:
-        return self._active.last_values
-
-    @_last_values.setter
-    def _last_values(self, values) -> None:
-        self._active.last_values = values
+    def _vertices_for(self, values: np.ndarray) -> np.ndarray:
+        """The deformed full-model vertices of ``values``: one deform serves every render mesh (a studio draft
+        and then the full picture of the same state deform once)."""
+        cached = self._deformed
+        if cached is None or not np.array_equal(values, cached[0]):
+            cached = (values.copy(), np.asarray(self._deform(self.model, values), dtype=np.float64))
+            self._deformed = cached
+        return cached[1]
 
     def _check_msaa(self, msaa) -> int:
         """``msaa`` if this context draws exactly that many samples (``sample_counts``), else a ``RenderError``."""
@@ -775,9 +777,10 @@ class Renderer:
         values = state_values(state)
         self._platform.make_current()
         self._activate(self._mesh_for(self.detail if detail is None else check_detail(detail), width, height))
-        if self._last_values is None or not np.array_equal(values, self._last_values):
-            self._upload(np.asarray(self._deform(self.model, values), dtype=np.float64))
-            self._last_values = values.copy()
+        mesh = self._active
+        if mesh.last_values is None or not np.array_equal(values, mesh.last_values):  # else already on the GPU
+            self._upload(self._vertices_for(values))
+            mesh.last_values = values.copy()
         return self._draw(v, width, height, rgb, transparent, samples)
 
     def render_vertices(self, vertices: np.ndarray, size=512, view="front", background="white",
@@ -793,7 +796,7 @@ class Renderer:
         self._platform.make_current()
         self._activate(self._mesh_for(self.detail if detail is None else check_detail(detail), width, height))
         self._upload(np.asarray(vertices, dtype=np.float64), normals)
-        self._last_values = None
+        self._active.last_values = None
         return self._draw(v, width, height, rgb, transparent, samples)
 
     def normals_function(self, size=512, detail: str | None = None):

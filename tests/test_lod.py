@@ -80,6 +80,27 @@ def test_a_level_draws_the_exact_deformation_at_its_vertices(model, levels):
     assert image.shape == (64, 64, 3)
 
 
+def test_one_deform_serves_every_render_mesh(model, levels):
+    """A state drawn on the full mesh and then on a level (the studio's full picture after a draft) deforms
+    once; a new state deforms again; each mesh still draws that state's exact vertices."""
+    r = Renderer()
+    calls = []
+    real = r._deform
+    r._deform = lambda m, v: calls.append(1) or real(m, v)
+    name = lod.level_names()[0]
+    try:
+        s = fr.evaluate("surprise")
+        r.render(s, size=64)
+        r.render(s, size=64, detail=name)
+        assert len(calls) == 1
+        np.testing.assert_array_equal(r._active.interleaved[:, :3],
+                                      deform(model, s.values)[levels[name].keep].astype(np.float32))
+        r.render(fr.evaluate("joy"), size=64, detail=name)
+        assert len(calls) == 2
+    finally:
+        r.close()
+
+
 @pytest.mark.parametrize("sentence", ["neutral", "joy", "anger", "surprise", "{open_jaw: 800}",
                                       "{close_t_l_eyelid: 1024, close_t_r_eyelid: 1024}"])
 def test_levels_look_like_the_full_mesh(sentence):
