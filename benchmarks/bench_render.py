@@ -72,18 +72,12 @@ def worker(backend: str, sizes: list[int], frames: int, repeats: int, details: l
     import importlib
 
     R = importlib.import_module("facerender.render")
-    import pyrender
 
     r = R.Renderer(backend=backend)
     anim = states(max(frames, 200))
     # the floor's proxy: a third render mesh in the same scene, same material, shaders, lights and MSAA
     keep, tri = proxy_faces(r.model)
-    proxy = R._GLMesh(pyrender, "proxy", keep, tri, r._neutral, r._colours, r._material,
-                     rest=r._rest, lines=r._lines)
-    proxy.mesh.is_visible = False
-    r._scene.add(proxy.mesh)
-    r._renderer._update_context(r._scene, r._flags_rgb)
-    proxy.bind_buffer()
+    proxy = r._add_mesh("proxy", keep, tri)
     result: dict = {"backend": r.backend, "vertices": int(len(r.model.vertices)), "faces": int(len(r.model.faces)),
                     "proxy_faces": int(len(tri)), "gl_renderer": r.signature()["gl_renderer"], "sizes": {}}
     for size in sizes:

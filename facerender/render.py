@@ -702,17 +702,23 @@ class Renderer:
             return self._meshes["full"]
         mesh = self._meshes.get(level.name)
         if mesh is None:
-            import pyrender
-
             full = self._meshes["full"]
-            mesh = _GLMesh(pyrender, level.name, level.keep, level.faces, self._neutral, self._colours,
-                           self._material, full.normals if level.full_normals else None,
-                           rest=self._rest, lines=self._lines)
-            mesh.mesh.is_visible = False
-            self._scene.add(mesh.mesh)
-            self._renderer._update_context(self._scene, self._flags_rgb)
-            mesh.bind_buffer()
+            mesh = self._add_mesh(level.name, level.keep, level.faces, full.normals if level.full_normals else None)
             self._meshes[level.name] = mesh
+        return mesh
+
+    def _add_mesh(self, name: str, keep: np.ndarray, faces: np.ndarray,
+                  full_normals: "VertexNormals | None" = None) -> "_GLMesh":
+        """A hidden render mesh drawing the ``keep`` rows of the deformed vertices with ``faces``, in the scene and
+        on the GPU (a level of detail; the speed benchmark's floor proxy)."""
+        import pyrender
+
+        mesh = _GLMesh(pyrender, name, keep, faces, self._neutral, self._colours, self._material, full_normals,
+                       rest=self._rest, lines=self._lines)
+        mesh.mesh.is_visible = False
+        self._scene.add(mesh.mesh)
+        self._renderer._update_context(self._scene, self._flags_rgb)
+        mesh.bind_buffer()
         return mesh
 
     def _activate(self, mesh: "_GLMesh") -> None:
