@@ -16,10 +16,10 @@ from importlib import resources
 
 import numpy as np
 
+from .regions import RIGID_PARTS
 from .shapes import raised_cosine
 
-NO_CREASE = ("teeth_upper", "teeth_lower", "tongue", "eyeball_l", "eyeball_r", "mouth_upper", "mouth_lower",
-             "ear_l", "ear_r")
+NO_CREASE = RIGID_PARTS + ("mouth_upper", "mouth_lower")  # the rigid parts and the mouth's lining
 SIDES = {"l": {"9.5": "9.5", "8.3": "8.3", "brow": ("4.1", "4.3", "4.5"), "sign": 1.0},
          "r": {"9.5": "9.4", "8.3": "8.4", "brow": ("4.2", "4.4", "4.6"), "sign": -1.0}}
 
