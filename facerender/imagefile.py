@@ -80,27 +80,31 @@ def _as_image(array: np.ndarray, what: str = "image") -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
-def png_bytes(image: np.ndarray, text: dict[str, str] | None = None) -> bytes:
-    """The bytes ``write_png`` writes for an RGB or RGBA uint8 array (optional text chunks): the one PNG
-    encoding of facerender (the CLI, batch records and the studio's full previews and exports)."""
+def _save_png(img: np.ndarray, fp, text: dict[str, str] | None) -> None:
+    """Pillow's PNG of a checked uint8 array into a path or binary file (optional text chunks)."""
     from PIL import Image, PngImagePlugin
 
-    img = _as_image(image)
     info = None
     if text:
         info = PngImagePlugin.PngInfo()
         for key, value in text.items():
             info.add_text(str(key), str(value))
+    Image.fromarray(img).save(fp, format="PNG", pnginfo=info)
+
+
+def png_bytes(image: np.ndarray, text: dict[str, str] | None = None) -> bytes:
+    """The bytes ``write_png`` writes for an RGB or RGBA uint8 array: the one PNG encoding of facerender
+    (the CLI, batch records and the studio's full previews and exports)."""
     buf = io.BytesIO()
-    Image.fromarray(img).save(buf, format="PNG", pnginfo=info)
+    _save_png(_as_image(image), buf, text)
     return buf.getvalue()
 
 
 def write_png(path: str | os.PathLike, image: np.ndarray, text: dict[str, str] | None = None) -> Path:
     """Write an RGB or RGBA uint8 array as PNG (optional text chunks), atomically. Returns the path."""
-    data = png_bytes(image, text)
+    img = _as_image(image)
     with atomic_path(path, (".png",)) as tmp:
-        Path(tmp).write_bytes(data)
+        _save_png(img, tmp, text)
     return Path(path)
 
 
