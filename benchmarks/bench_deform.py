@@ -3,12 +3,17 @@
 Run: python benchmarks/bench_deform.py
 Prints milliseconds per frame for: the floor (copying the (V, 3) vertex array 250 times), all translational
 FAPs together, the rotation steps (jaw, lids, eyeballs, head) together, and everything at once, each with
-its ratio to the floor measured in the same run, and the deformer's cold set-up (from the field cache in
-models/). Targets (issue 10): translations <= 2.5 ms/frame, cold set-up <= 0.1 s once the cache exists.
+its ratio to the floor measured in the same run, and the deformer's cold set-up (from the caches in
+models/: fields and per-vertex tables) in SETUP_RUNS fresh processes (best and median, wall and CPU time:
+a first set-up in a process is what a user's render pays, and one process's wall time on a shared
+machine is noise). Targets (issue 10): translations <= 2.5 ms/frame, cold set-up <= 0.1 s once the cache
+exists.
 """
 from __future__ import annotations
 
-import time
+import json
+import subprocess
+import sys
 
 import numpy as np
 
@@ -19,13 +24,31 @@ from timing import best_time  # benchmarks/timing.py (this script's folder)
 
 FRAMES = 250
 REPEATS = 5
+SETUP_RUNS = 7
+SETUP_SNIPPET = """
+import json, time
+from facerender.face.model import FaceModel
+from facerender.face.deform import deformer
+m = FaceModel.default(); m.vertices
+w, c = time.perf_counter(), time.process_time()
+d = deformer(m)
+print(json.dumps([time.perf_counter() - w, time.process_time() - c, d.fields_source, d.tables_source]))
+"""
+
+
+def cold_setups(runs: int) -> list[tuple[float, float, str, str]]:
+    """(wall s, CPU s, fields' source, tables' source) of the deformer's set-up, each in a fresh process."""
+    out = []
+    for _ in range(runs):
+        res = subprocess.run([sys.executable, "-c", SETUP_SNIPPET], capture_output=True, text=True, check=True)
+        out.append(tuple(json.loads(res.stdout.strip().splitlines()[-1])))
+    return out
 
 
 def main() -> None:
     model = FaceModel.default()
-    t0 = time.perf_counter()
-    d = deformer(model)
-    setup = time.perf_counter() - t0
+    deformer(model)
+    setups = cold_setups(SETUP_RUNS)
     rng = np.random.default_rng(0)  # benchmark input only; the face itself has no randomness
     lo, hi = faps.std_range()
     kinds = np.array([f.kind for f in faps.low_level()])
@@ -46,8 +69,11 @@ def main() -> None:
                         ("all 66 FAPs", everything)):
         t = best_time(lambda: deform(model, batch), REPEATS, warm_up=False) / FRAMES
         rows.append((name, t))
-    print(f"face: {len(v)} vertices, {len(model.faces)} faces; deformer set-up {setup * 1e3:.0f} ms "
-          f"(once per model; fields from: {d.fields_source})")
+    wall, cpu = np.array([s[0] for s in setups]) * 1e3, np.array([s[1] for s in setups]) * 1e3
+    print(f"face: {len(v)} vertices, {len(model.faces)} faces")
+    print(f"deformer cold set-up (once per model, {SETUP_RUNS} fresh processes; fields from {setups[0][2]}, "
+          f"tables from {setups[0][3]}): wall best {wall.min():.0f} / median {np.median(wall):.0f} ms, "
+          f"CPU best {cpu.min():.0f} / median {np.median(cpu):.0f} ms")
     print(f"{FRAMES} frames per batch, best of {REPEATS}")
     for name, t in rows:
         print(f"  {name:<34} {t * 1e3:8.3f} ms/frame   x{t / floor:6.1f} the floor")

@@ -6,8 +6,8 @@ that hashes the mesh, its feature points and units, the recipe's data files and 
 them. A missing or stale cache is rebuilt (deterministically, the same arrays) and written to the
 checkout's ``models/`` or, for an installed facerender, to its user cache folder (``_cache_paths``); a
 user's own model keeps its fields in memory only (loading never writes).
-At run time the fields are one dense float32 block over the vertices they move, so a batch of frames is
-one matrix product (numpy's BLAS) and no scipy import is needed once the cache exists.
+At run time ``translation.py`` lays the fields out as dense float32 blocks, so a batch of frames is a few
+matrix products (numpy's BLAS) and no scipy import is needed once the cache exists.
 """
 from __future__ import annotations
 
@@ -21,10 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import faps
 
 CACHE_NAME = "face_fields.npz"
-CACHE_FORMAT = "facerender-fields/2"
+CACHE_FORMAT = "facerender-fields/3"  # 3: sha256 key, stored uncompressed
 RECIPE_DATA = ("face/falloff.csv", "face/partitions.csv", "face/knees.csv")
 RECIPE_CODE = ("fields.py", "weights.py", "shapes.py", "regions.py", "basis.py", "knees.py")
 
@@ -34,12 +33,12 @@ def hash_arrays(h, *arrays) -> None:
     for a in arrays:
         a = np.ascontiguousarray(a)
         h.update(str((a.dtype.str, a.shape)).encode())
-        h.update(a.tobytes())
+        h.update(memoryview(a).cast("B"))  # the buffer itself: no copy of the mesh
 
 
 def model_key(model) -> str:
     """Hash of everything the fields depend on: mesh, regions, feature points, units, pivots, recipe, code."""
-    h = hashlib.blake2b(CACHE_FORMAT.encode(), digest_size=32)
+    h = hashlib.sha256(CACHE_FORMAT.encode())  # with SHA extensions 2.3x blake2b (the mesh is 5 MB)
     hash_arrays(h, model.vertices, model.faces, model.region)
     meta = {"fp": {k: [float(c) for c in v] for k, v in sorted(model.fp_positions.items())},
             "fpv": {k: int(v) for k, v in sorted(model.feature_points.items())},
@@ -122,10 +121,10 @@ def build_fields(model) -> dict[str, np.ndarray]:
     return _pack(translation_fields(model), model_key(model))
 
 
-def load_fields(model, rebuild: bool = False):
+def load_fields(model, rebuild: bool = False, key: str | None = None):
     """The model's fields ({FAP number: (ids, vectors, slides?)}) and where they came from (``cache``,
-    ``built`` or ``built+saved``)."""
-    key = model_key(model)
+    ``built`` or ``built+saved``); ``key``: the model's ``model_key`` when the caller has it already."""
+    key = key or model_key(model)
     reads, write = _cache_paths(model, key)
     if not rebuild:
         for path in reads:
@@ -147,9 +146,12 @@ def load_fields(model, rebuild: bool = False):
 
 
 def save_packed(packed: dict[str, np.ndarray], path: Path) -> None:
-    """Write the cache atomically (a concurrent reader sees the old file or the new one, never half)."""
+    """Write the cache atomically (a concurrent reader sees the old file or the new one, never half).
+
+    Uncompressed: inflating the 4 MB took 16 ms of every cold set-up; git, wheels and sdists compress
+    the file anyway."""
     buf = io.BytesIO()
-    np.savez_compressed(buf, **packed)
+    np.savez(buf, **packed)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=".fields-", dir=str(path.parent))
     try:
@@ -161,61 +163,3 @@ def save_packed(packed: dict[str, np.ndarray], path: Path) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
-
-
-class TranslationBasis:
-    """The translational FAPs' fields as one dense float32 block over the vertices they move: a batch is
-    one matrix product (linear in the values, so morph targets reproduce it exactly)."""
-
-    CHUNK = 128  # frames per product: big enough for BLAS, the (frames, 3 x vertices) float32 temporary ~50 MB
-
-    def __init__(self, model, fields):
-        nv = len(model.vertices)
-        nums = sorted(fields)
-        touched = np.zeros(nv, dtype=bool)  # the union of the supports (cheaper than np.unique)
-        for k in nums:
-            touched[fields[k][0]] = True
-        union = np.nonzero(touched)[0]
-        pos = np.full(nv, -1, dtype=np.int64)
-        pos[union] = np.arange(len(union))
-        B = np.zeros((len(nums), len(union), 3), dtype=np.float32)
-        for r, k in enumerate(nums):
-            ids, vec, _ = fields[k]
-            B[r, pos[ids]] = vec
-        # a FAP's field takes its value's column; a knee's (knees.py) the column after the 66 values
-        from .knees import FIRST_KEY
-
-        self.cols = np.array([faps.get(k).index if k < FIRST_KEY else faps.N_FAPS + k - FIRST_KEY for k in nums],
-                             dtype=np.int64)
-        self.flat = (3 * union[:, None] + np.arange(3)).ravel()
-        self.B = B.reshape(len(nums), -1)
-        self.fields = fields
-        self.fap_indices = sorted(faps.get(k).index for k in fields if k < FIRST_KEY)
-        self.n_fap_rows = len(self.fap_indices)  # the FAPs' rows come first (keys sorted), the knees' after
-
-    def field(self, index: int, n_vertices: int) -> np.ndarray:
-        """(V, 3) displacement of the FAP at 0-based ``index`` per unit of its value."""
-        out = np.zeros((n_vertices, 3))
-        num = index + faps.FIRST_FAP
-        if num in self.fields:
-            ids, vec, _ = self.fields[num]
-            out[ids] = vec  # float32 as stored, widened
-        return out
-
-    def add_to(self, out: np.ndarray, V: np.ndarray) -> None:
-        """out[n] += Σ_k V[n, k] · field_k (V: the 66 values, then the knees' excesses).
-
-        Products run in float32 (the fields are stored so; a millimetre move is exact to ~1e-10 m) and
-        each frame is added with one flat fancy index, the fastest scatter numpy has."""
-        rows = len(self.cols) if V.shape[1] > faps.N_FAPS else self.n_fap_rows  # without excesses: FAPs only
-        sub = V[:, self.cols[:rows]]
-        if not np.any(sub):
-            return
-        sub = sub.astype(np.float32)
-        B = self.B[:rows]
-        flat_out = out.reshape(len(out), -1)
-        for lo in range(0, len(V), self.CHUNK):
-            u = sub[lo:lo + self.CHUNK] @ B  # (frames, 3 * vertices)
-            for f in range(len(u)):
-                row = flat_out[lo + f]
-                row[self.flat] += u[f]

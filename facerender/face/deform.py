@@ -26,10 +26,12 @@ import numpy as np
 
 from .. import faps
 from ..errors import FacerenderError
-from .basis import TranslationBasis, load_fields
+from .basis import load_fields, model_key
+from .translation import TranslationBasis
 from .follow import Follow
 from .knees import Knees
 from .shapes import raised_cosine
+from .tables import load_tables
 from .weights import head_weight, jaw_weight
 
 N = faps.N_FAPS
@@ -120,7 +122,8 @@ class Deformer:
             self.disabled[num - faps.FIRST_FAP] = True
 
         # ---- 1. translation basis: one field per FAP (fields.py), cached next to the shipped face
-        fields, self.fields_source = load_fields(model)
+        key = model_key(model)
+        fields, self.fields_source = load_fields(model, key=key)
         self.translation = TranslationBasis(model, fields)
         self.translation_faps = self.translation.fap_indices
         self.translation_mask = np.zeros(N, dtype=bool)
@@ -129,16 +132,27 @@ class Deformer:
         self.coupling = coupling_matrix(model)
         self.follow = Follow(model)
         self.knees = Knees(model)
-        self._init_lids()
+        # the lids', jaw's and lips' per-vertex tables: cached beside the fields (tables.py)
+        tables, self.tables_source = load_tables(model, key, self._compute_tables)
+        for name, value in tables.items():
+            setattr(self, name, value)
         self._init_eyes()
-        self._init_jaw()
-        self._init_lips()
         self._init_tongue()
-        self.head_w = head_weight(model)
         self.head_neck = np.nonzero(self.head_w < 1.0)[0]
         self.head_pivot = model.fp("7.1") if "7.1" in model.fp_positions else None
 
     # ---- tables ----------------------------------------------------------------------------------
+    TABLES = ("lids", "jaw_ok", "jaw_ids", "jaw_w", "jaw_chin_w", "jaw_wide_w", "hinge", "mns", "chin_vertex",
+              "lips_ok", "lip_up", "lip_lo", "lip_push", "head_w")
+
+    def _compute_tables(self) -> dict:
+        """The lids', jaw's and lips' tables, computed (``tables.py`` caches them)."""
+        self._init_lids()
+        self._init_jaw()
+        self._init_lips()
+        self.head_w = head_weight(self.model)
+        return {name: getattr(self, name) for name in self.TABLES if hasattr(self, name)}
+
     def _init_lids(self):
         m = self.model
         self.lids = []
