@@ -260,6 +260,8 @@ def knee_field(model, row: dict) -> np.ndarray:
         return _brow_knee_field(model, row)
     if row["field"] == "cheek":
         return _cheek_knee_field(model, row)
+    if row["field"] == "cheek_orbit":
+        return _cheek_orbit_field(model, row)
     if row["field"] not in ("broad", "across", "lift"):
         raise ValueError(f"data/face/knees.csv: knee {row['name']!r}: unknown field {row['field']!r} "
                          f"(expected 'mandible', 'lip', 'broad', 'across', 'lift', 'glabella', 'glabella_even', 'brows_low', 'brows_low_outer', "
@@ -423,3 +425,38 @@ def translation_fields(model) -> dict[int, tuple[np.ndarray, np.ndarray, bool]]:
         ids = np.nonzero(np.linalg.norm(vec, axis=1) > 1e-7 * model.fapu[row["faps"][0].unit])[0]
         out[knees.key(k)] = (ids, vec[ids], False)
     return out
+
+
+def _cheek_orbit_field(model, row: dict) -> np.ndarray:
+    """(V, 3) per unit of a cheek lift past its knee: the lift carried up to the upper lid's top edge
+    (``weights.cheek_orbit_ramp``: the lower lid, the outer canthus and the skin under the eye rise with
+    the cheek, and lateral to the eye the skin of the temple), over the FAP's falloff across (the falloff
+    does not fall upwards, where the ramp fades it); the lids turn about the eyeball (the tangent of that
+    turn) so they stay on it, the skin slides on the head."""
+    from .weights import CHEEK_ORBIT_FRONT, CHEEK_ORBIT_LID, CHEEK_ORBIT_SPREAD, MASK_SKIN, cheek_orbit_ramp, lidness
+
+    f = row["faps"][0]
+    frow = {int(r["fap"]): r for r in falloff_table()}[f.number]
+    v0 = np.asarray(model.vertices, dtype=np.float64)
+    p = model.fp(f.feature_point)
+    fpv = model.feature_points[f.feature_point]
+    delta = v0 - p
+    delta[:, 1] = np.minimum(delta[:, 1], 0.0)  # above the point only the ramp fades the lift
+    radius = CHEEK_ORBIT_SPREAD * float(frow["radius_x0"]) * model.fapu[f.unit] * 1024.0
+    w = raised_cosine(_elongated_distance(delta, f.vector, float(frow["along"] or 1.0)) / radius)
+    w = w * cheek_orbit_ramp(model, f.side) * side_weight(model, f.side, None)
+    w = w * member(model.region, MASK_SKIN)
+    w[fpv] = 1.0
+    dirs = np.array(directions(model, f, "slide", float(frow.get("bulge") or 0.0)), dtype=np.float64)
+    key = "l" if f.side == "left" else "r"
+    piv = model.pivots.get(f"eye_{key}")
+    if piv is not None:
+        rel = v0 - np.asarray(piv["centre"], dtype=np.float64)
+        turn = np.zeros_like(v0)
+        turn[:, 1] = 1.0
+        turn[:, 2] = -rel[:, 1] / np.maximum(rel[:, 2], 1e-3)  # tangent of a turn about the eyeball's x axis
+        front = rel[:, 2] / np.maximum(np.linalg.norm(rel, axis=1), 1e-9)  # over the eyeball, not beside it
+        b = (lidness(model, CHEEK_ORBIT_LID) * smoothstep(CHEEK_ORBIT_FRONT[0], CHEEK_ORBIT_FRONT[1], front))[:, None]
+        b[fpv] = 0.0
+        dirs = b * turn + (1.0 - b) * dirs
+    return model.fapu[f.unit] * w[:, None] * dirs

@@ -515,3 +515,48 @@ def brow_fields(model, fap_points: dict[int, tuple[str, np.ndarray]], mask: str 
         for k, h in zip(ks, along_partition(s, nodes)):
             out[k] = base * h * across
     return out
+
+
+CHEEK_ORBIT_RISE = 0.015  # metres the foot of a cheek lift's ramp past its knee rises towards the temple ...
+CHEEK_ORBIT_BLEND = (0.006, 0.006)  # ... from this far (metres in |x|) inside the outer canthus (the lid margin's outer end) to this far beyond it, where no lid bounds the skin above the cheek
+CHEEK_ORBIT_SMOOTH = 0.002  # metres: the Gaussian over which the lid's top edge is smoothed across x
+CHEEK_ORBIT_SPREAD = 1.0  # the falloff across of a cheek lift past its knee, in shares of the FAP's own radius
+CHEEK_ORBIT_FRONT = (0.5, 0.8)  # ... only over the eyeball (the lid's direction from its centre: this cosine to the front), not beside it at the canthus
+CHEEK_ORBIT_LID = 0.004  # metres from the lids over which the skin's slide hands over to the lids' turn about the eyeball
+
+
+def cheek_orbit_ramp(model, side: str) -> np.ndarray:
+    """(V,) the ramp of a cheek lift past its knee: 0 from the upper lid's top edge up (followed across x,
+    rising ``CHEEK_ORBIT_RISE`` lateral to the lid's outer end), 1 from the cheek point's height down, an
+    even ramp in the height below that edge between: the lower lid, the canthus and the skin under the eye
+    are carried up with a large lift (the lid closing from below) instead of the skin being crushed
+    against a fixed lower lid."""
+    key = f"cheek_orbit_ramp:{side}"
+    if key in model._cache:
+        return model._cache[key]
+    v = model.vertices
+    k = "l" if side == "left" else "r"
+    s = v[:, 0] if side == "left" else -v[:, 0]
+    lid = member(model.region, (f"upper_lid_{k}",))
+    p = model.fp("5.3" if side == "left" else "5.4")
+    xs = np.arange(0.0, 0.12, 0.0005)
+    ls, ly = s[lid], v[lid, 1]
+    top = np.full(len(xs), np.nan)
+    for i, x in enumerate(xs):
+        near = np.abs(ls - x) < 0.0005
+        if near.any():
+            top[i] = ly[near].max()
+    have = np.flatnonzero(np.isfinite(top))
+    x_in, x_out = xs[have[0]], xs[have[-1]]
+    top = np.interp(xs, xs[have], top[have])  # constant beyond the ends
+    g = np.exp(-0.5 * ((xs[:, None] - xs[None, :]) / CHEEK_ORBIT_SMOOTH) ** 2)
+    top = (g / g.sum(axis=1, keepdims=True)) @ top
+    c = model.contours.get(f"lid_upper_{k}")
+    x_c = float(np.max(s[np.asarray(c)])) if c is not None else x_out  # the outer canthus (the margin's outer end)
+    top = top + CHEEK_ORBIT_RISE * even_ramp(x_c - CHEEK_ORBIT_BLEND[0], x_c + CHEEK_ORBIT_BLEND[1], xs)
+    foot = np.interp(s, xs, top)
+    p_s = p[0] if side == "left" else -p[0]
+    span = float(np.interp(p_s, xs, top)) - float(p[1])
+    out = even_ramp(0.0, span, foot - v[:, 1], CHEEK_KNEE_EASE)
+    model._cache[key] = out
+    return out
