@@ -517,8 +517,9 @@ def brow_fields(model, fap_points: dict[int, tuple[str, np.ndarray]], mask: str 
     return out
 
 
-CHEEK_ORBIT_RISE = 0.015  # metres the foot of a cheek lift's ramp past its knee rises towards the temple ...
-CHEEK_ORBIT_BLEND = (0.006, 0.006)  # ... from this far (metres in |x|) inside the outer canthus (the lid margin's outer end) to this far beyond it, where no lid bounds the skin above the cheek
+CHEEK_ORBIT_RISE = 0.025  # metres the foot of a cheek lift's ramp past its knee rises towards the temple ...
+CHEEK_ORBIT_BLEND = (0.008, 0.012)  # ... from this far (metres in |x|) inside the outer canthus (the lid margin's outer end) to this far beyond it, where no lid bounds the skin above the cheek
+CHEEK_ORBIT_FISSURE = 0.5  # share of the eye's opening taken out of the height below the lower lid (the lids rise nearly together, the opening is not crushed)
 CHEEK_ORBIT_SMOOTH = 0.002  # metres: the Gaussian over which the lid's top edge is smoothed across x
 CHEEK_ORBIT_SPREAD = 1.0  # the falloff across of a cheek lift past its knee, in shares of the FAP's own radius
 CHEEK_ORBIT_FRONT = (0.5, 0.8)  # ... only over the eyeball (the lid's direction from its centre: this cosine to the front), not beside it at the canthus
@@ -555,6 +556,15 @@ def cheek_orbit_ramp(model, side: str) -> np.ndarray:
     x_c = float(np.max(s[np.asarray(c)])) if c is not None else x_out  # the outer canthus (the margin's outer end)
     top = top + CHEEK_ORBIT_RISE * even_ramp(x_c - CHEEK_ORBIT_BLEND[0], x_c + CHEEK_ORBIT_BLEND[1], xs)
     foot = np.interp(s, xs, top)
+    up_c, lo_c = model.contours.get(f"lid_upper_{k}"), model.contours.get(f"lid_lower_{k}")
+    if up_c is not None and lo_c is not None:  # below the lower lid margin the opening counts only in part
+        ux, uy = s[np.asarray(up_c)], v[np.asarray(up_c), 1]
+        lx, ly_ = s[np.asarray(lo_c)], v[np.asarray(lo_c), 1]
+        ou, ol = np.argsort(ux), np.argsort(lx)
+        y_lo = np.interp(s, lx[ol], ly_[ol])
+        gap = np.where((s > lx.min()) & (s < lx.max()), np.interp(s, ux[ou], uy[ou]) - y_lo, 0.0)
+        below = member(model.region, (f"lower_lid_{k}",)) | (v[:, 1] < y_lo)
+        foot = foot - CHEEK_ORBIT_FISSURE * np.where(below, np.maximum(gap, 0.0), 0.0)
     p_s = p[0] if side == "left" else -p[0]
     span = float(np.interp(p_s, xs, top)) - float(p[1])
     out = even_ramp(0.0, span, foot - v[:, 1], CHEEK_KNEE_EASE)
