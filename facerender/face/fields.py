@@ -246,7 +246,9 @@ def knee_field(model, row: dict) -> np.ndarray:
       corner pulled far in shifts the middle of the lips rather than crushing them against it;
     - ``lift``: the ``broad`` fade (reach and height, to the midline), straight along the vector with no
       slide: a lip corner pair raised or lowered far carries the mouth bag's fan behind it;
-    - ``cheek``: the cheek lift's own field with its ramp to the lids nearly even (``_cheek_knee_field``).
+    - ``cheek``: the cheek lift's own field with its ramp to the lids nearly even (``_cheek_knee_field``);
+    - ``cheek_orbit``: the cheek lift carried up to the upper lid's top edge, lower lid and canthus included,
+      and lateral to the eye up the temple (``_cheek_orbit_field``).
     The sliding kinds move along each point's vector slid along the head and kept level
     (``_level_slide``), shared between the group's points by inverse distance; near the points
     (``KNEE_RIGID``, shares of the reach) all the skin takes the points' own direction, so the lip corner
@@ -265,7 +267,7 @@ def knee_field(model, row: dict) -> np.ndarray:
     if row["field"] not in ("broad", "across", "lift"):
         raise ValueError(f"data/face/knees.csv: knee {row['name']!r}: unknown field {row['field']!r} "
                          f"(expected 'mandible', 'lip', 'broad', 'across', 'lift', 'glabella', 'glabella_even', 'brows_low', 'brows_low_outer', "
-                         f"'brows_nasal' or 'cheek')")
+                         f"'brows_nasal', 'cheek' or 'cheek_orbit')")
     from .weights import even_ramp
 
     v0 = np.asarray(model.vertices, dtype=np.float64)

@@ -519,6 +519,7 @@ def brow_fields(model, fap_points: dict[int, tuple[str, np.ndarray]], mask: str 
 
 CHEEK_ORBIT_RISE = 0.025  # metres the foot of a cheek lift's ramp past its knee rises towards the temple ...
 CHEEK_ORBIT_BLEND = (0.008, 0.012)  # ... from this far (metres in |x|) inside the outer canthus (the lid margin's outer end) to this far beyond it, where no lid bounds the skin above the cheek
+CHEEK_ORBIT_EASE = 0.05  # ... and its ease, nearly even (steepest 1.05x the mean; at 0.25, 1.33x, it folded the lateral cheek from 440-480 on every model, 420 on bruno)
 CHEEK_ORBIT_FISSURE = 0.5  # share of the eye's opening taken out of the height below the lower lid (the lids rise nearly together, the opening is not crushed)
 CHEEK_ORBIT_SMOOTH = 0.002  # metres: the Gaussian over which the lid's top edge is smoothed across x
 CHEEK_ORBIT_SPREAD = 1.0  # the falloff across of a cheek lift past its knee, in shares of the FAP's own radius
@@ -567,6 +568,6 @@ def cheek_orbit_ramp(model, side: str) -> np.ndarray:
         foot = foot - CHEEK_ORBIT_FISSURE * np.where(below, np.maximum(gap, 0.0), 0.0)
     p_s = p[0] if side == "left" else -p[0]
     span = float(np.interp(p_s, xs, top)) - float(p[1])
-    out = even_ramp(0.0, span, foot - v[:, 1], CHEEK_KNEE_EASE)
+    out = even_ramp(0.0, span, foot - v[:, 1], CHEEK_ORBIT_EASE)
     model._cache[key] = out
     return out
