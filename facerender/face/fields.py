@@ -345,7 +345,8 @@ def _brow_knee_field(model, row: dict) -> np.ndarray:
 def _cheek_knee_field(model, row: dict) -> np.ndarray:
     """(V, 3) per unit of a cheek lift past its knee: the FAP's own falloff and slide (``falloff.csv``), its
     ramp to the lids eased over ``weights.CHEEK_KNEE_EASE`` instead of ``CHEEK_RAMP_EASE`` (a lift of 281
-    ENS at 1.33x the mean compression folded the lateral cheek of the wider faces; at 1.05x it does not)."""
+    ENS at 1.33x the mean compression folded the lateral cheek of the wider faces; at 1.05x it does not).
+    No longer used by knees.csv (``cheek_orbit`` replaced it: this ramp still folds every model from 300-320)."""
     from .weights import CHEEK_KNEE_EASE, cheek_mask
 
     f = row["faps"][0]
