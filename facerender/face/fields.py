@@ -246,7 +246,9 @@ def knee_field(model, row: dict) -> np.ndarray:
       corner pulled far in shifts the middle of the lips rather than crushing them against it;
     - ``lift``: the ``broad`` fade (reach and height, to the midline), straight along the vector with no
       slide: a lip corner pair raised or lowered far carries the mouth bag's fan behind it;
-    - ``cheek``: the cheek lift's own field with its ramp to the lids nearly even (``_cheek_knee_field``).
+    - ``cheek``: the cheek lift's own field with its ramp to the lids nearly even (``_cheek_knee_field``);
+    - ``cheek_orbit``: the cheek lift carried up to the upper lid's top edge, lower lid and canthus included,
+      and lateral to the eye up the temple (``_cheek_orbit_field``).
     The sliding kinds move along each point's vector slid along the head and kept level
     (``_level_slide``), shared between the group's points by inverse distance; near the points
     (``KNEE_RIGID``, shares of the reach) all the skin takes the points' own direction, so the lip corner
@@ -260,10 +262,12 @@ def knee_field(model, row: dict) -> np.ndarray:
         return _brow_knee_field(model, row)
     if row["field"] == "cheek":
         return _cheek_knee_field(model, row)
+    if row["field"] == "cheek_orbit":
+        return _cheek_orbit_field(model, row)
     if row["field"] not in ("broad", "across", "lift"):
         raise ValueError(f"data/face/knees.csv: knee {row['name']!r}: unknown field {row['field']!r} "
                          f"(expected 'mandible', 'lip', 'broad', 'across', 'lift', 'glabella', 'glabella_even', 'brows_low', 'brows_low_outer', "
-                         f"'brows_nasal' or 'cheek')")
+                         f"'brows_nasal', 'cheek' or 'cheek_orbit')")
     from .weights import even_ramp
 
     v0 = np.asarray(model.vertices, dtype=np.float64)
@@ -341,7 +345,8 @@ def _brow_knee_field(model, row: dict) -> np.ndarray:
 def _cheek_knee_field(model, row: dict) -> np.ndarray:
     """(V, 3) per unit of a cheek lift past its knee: the FAP's own falloff and slide (``falloff.csv``), its
     ramp to the lids eased over ``weights.CHEEK_KNEE_EASE`` instead of ``CHEEK_RAMP_EASE`` (a lift of 281
-    ENS at 1.33x the mean compression folded the lateral cheek of the wider faces; at 1.05x it does not)."""
+    ENS at 1.33x the mean compression folded the lateral cheek of the wider faces; at 1.05x it does not).
+    No longer used by knees.csv (``cheek_orbit`` replaced it: this ramp still folds every model from 300-320)."""
     from .weights import CHEEK_KNEE_EASE, cheek_mask
 
     f = row["faps"][0]
@@ -423,3 +428,38 @@ def translation_fields(model) -> dict[int, tuple[np.ndarray, np.ndarray, bool]]:
         ids = np.nonzero(np.linalg.norm(vec, axis=1) > 1e-7 * model.fapu[row["faps"][0].unit])[0]
         out[knees.key(k)] = (ids, vec[ids], False)
     return out
+
+
+def _cheek_orbit_field(model, row: dict) -> np.ndarray:
+    """(V, 3) per unit of a cheek lift past its knee: the lift carried up to the upper lid's top edge
+    (``weights.cheek_orbit_ramp``: the lower lid, the outer canthus and the skin under the eye rise with
+    the cheek, and lateral to the eye the skin of the temple), over the FAP's falloff across (the falloff
+    does not fall upwards, where the ramp fades it); the lids turn about the eyeball (the tangent of that
+    turn) so they stay on it, the skin slides on the head."""
+    from .weights import CHEEK_ORBIT_FRONT, CHEEK_ORBIT_LID, CHEEK_ORBIT_SPREAD, MASK_SKIN, cheek_orbit_ramp, lidness
+
+    f = row["faps"][0]
+    frow = {int(r["fap"]): r for r in falloff_table()}[f.number]
+    v0 = np.asarray(model.vertices, dtype=np.float64)
+    p = model.fp(f.feature_point)
+    fpv = model.feature_points[f.feature_point]
+    delta = v0 - p
+    delta[:, 1] = np.minimum(delta[:, 1], 0.0)  # above the point only the ramp fades the lift
+    radius = CHEEK_ORBIT_SPREAD * float(frow["radius_x0"]) * model.fapu[f.unit] * 1024.0
+    w = raised_cosine(_elongated_distance(delta, f.vector, float(frow["along"] or 1.0)) / radius)
+    w = w * cheek_orbit_ramp(model, f.side) * side_weight(model, f.side, None)
+    w = w * member(model.region, MASK_SKIN)
+    w[fpv] = 1.0
+    dirs = np.array(directions(model, f, "slide", float(frow.get("bulge") or 0.0)), dtype=np.float64)
+    key = "l" if f.side == "left" else "r"
+    piv = model.pivots.get(f"eye_{key}")
+    if piv is not None:
+        rel = v0 - np.asarray(piv["centre"], dtype=np.float64)
+        turn = np.zeros_like(v0)
+        turn[:, 1] = 1.0
+        turn[:, 2] = -rel[:, 1] / np.maximum(rel[:, 2], 1e-3)  # tangent of a turn about the eyeball's x axis
+        front = rel[:, 2] / np.maximum(np.linalg.norm(rel, axis=1), 1e-9)  # over the eyeball, not beside it
+        b = (lidness(model, CHEEK_ORBIT_LID) * smoothstep(CHEEK_ORBIT_FRONT[0], CHEEK_ORBIT_FRONT[1], front))[:, None]
+        b[fpv] = 0.0
+        dirs = b * turn + (1.0 - b) * dirs
+    return model.fapu[f.unit] * w[:, None] * dirs
