@@ -162,9 +162,13 @@ def test_cheek_lift_raises_the_lower_lid(model, eye):
         rises.append(float(np.mean(out[lo, 1] - model.vertices[lo, 1])))
         assert (out[up, 1] >= out[lo, 1] - 1e-12).all()  # the lower margin never passes the upper one
     assert 0 < rises[0] < rises[1] < rises[2]
-    # closing lids on top of a raised cheek still meets exactly, without a gap
-    out = deform(model, state(**{f"lift_{eye}_cheek": 300, f"close_t_{eye}_eyelid": 1024}))
-    np.testing.assert_allclose(out[up], out[lo], atol=1e-12)
+    # closing lids on top of a raised cheek still meets exactly, without a gap: within the cheek's knee, and
+    # past it, where the knee's field carries the lower lid up more than the upper one (deform._lids_meet)
+    for lift in (120, 300, 500):
+        for top, bottom in ((1024, 0), (600, 424)):
+            out = deform(model, state(**{f"lift_{eye}_cheek": lift, f"close_t_{eye}_eyelid": top,
+                                         f"close_b_{eye}_eyelid": bottom}))
+            np.testing.assert_allclose(out[up], out[lo], atol=1e-12)
 
 
 def test_couplings_name_their_file_and_line(model, monkeypatch):

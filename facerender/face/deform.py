@@ -56,6 +56,7 @@ LID_OPEN_SPAN = 2.0  # rad over the eye centre where an opened lid's rotation ha
 LID_OPEN_SMOOTH = (0.006, 0.008)  # metres: the Gaussian over which the rotation is smoothed across x, and for a lid opened as far as LID_OPEN_FAR[1] (6 mm alone folds at -814, fear at 2x; 4, 7 or 8 mm alone from -562 or -581)
 LID_OPEN_FAR = (600.0, 640.0)  # IRISD of opening over which the smoothing widens (a band to 800 folded 1-2 triangles a side from -608 to -800 on the default face, ada and noor: in-between widths fold; with 640 the default face is clean to -952)
 LID_OPEN_SAMPLES = 97
+LID_MEET = (768.0, 1e-9)  # close_t + close_b from which closing lids take up a gap between their margins (to meet at 1024), and the gap (m) below which there is none
 LID_TOP_FADE = 0.01  # (sin of) the angle past LID_TOP[0] over which the margin hands over to the smoothed rotation
 LID_TOP = (1.43, 1.53)  # rad over the eye centre: an opened margin's angle is exact to the first (past -600 IRISD on every model) and eases towards the second
 
@@ -213,6 +214,10 @@ class Deformer:
                 "xs_pt": np.interp(xs, ux, upsi), "xs_pb": np.interp(xs, lx, lpsi),
                 "xs_smooth": smoothing(LID_OPEN_SMOOTH[0]), "xs_smooth_far": smoothing(LID_OPEN_SMOOTH[1]),
                 "xs_at": (np.interp(ex[cand][keep], xs, np.arange(len(xs)))),
+                # the margins' points, paired by index (same x), for _lids_meet
+                "m_up": np.asarray(up_c)[np.argsort(ex[np.asarray(up_c)])],
+                "m_lo": np.asarray(lo_c)[np.argsort(ex[np.asarray(up_c)])],
+                "m_x": np.sort(ex[np.asarray(up_c)]), "x": ex[cand][keep],
             })
 
     def _init_eyes(self):
@@ -365,6 +370,28 @@ class Deformer:
         moved = delta != 0  # a vertex the rotation does not reach stays bit-exact
         out[:, ids, 1] += np.where(moved, y_new - self.v0[ids, 1][None, :], 0.0)
         out[:, ids, 2] += np.where(moved, z_new - self.v0[ids, 2][None, :], 0.0)
+        self._lids_meet(out, 1024.0 * (ct + cb)[:, 0], lid)
+
+    @staticmethod
+    def _lids_meet(out, closure, lid):
+        """Closed lids meet exactly even where the translation step moved their margins apart (a cheek lifted
+        past its knee carries the lower lid up more than the upper one): as ``close_t + close_b`` goes from
+        ``LID_MEET[0]`` to 1024, each margin takes half the gap to its pair, the lid's rotation share
+        (1 at the margin) of it at every lid vertex, read across x. Zero where the margins were moved alike
+        (every library state), so those deform as before."""
+        q = np.clip((closure - LID_MEET[0]) / (1024.0 - LID_MEET[0]), 0.0, 1.0)
+        rows = np.flatnonzero(q > 0)
+        if not len(rows):
+            return
+        up, lo, ids = lid["m_up"], lid["m_lo"], lid["ids"]
+        half = 0.5 * (out[np.ix_(rows, up)] - out[np.ix_(rows, lo)])  # (frames, margin points, 3)
+        if not np.any(np.abs(half) > LID_MEET[1]):
+            return
+        xm, x = lid["m_x"], lid["x"]
+        share = lid["t"] * np.where(lid["up"], -1.0, 1.0)  # the upper lid comes down, the lower one up
+        for n, r in enumerate(rows):
+            at = np.stack([np.interp(x, xm, half[n, :, c]) for c in range(3)], axis=-1)
+            out[r, ids] += (q[r] * share)[:, None] * at
 
     @staticmethod
     def _lid_open_delta(lid, ct, d_up, exact):
