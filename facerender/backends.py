@@ -441,7 +441,13 @@ class _SceneTree:
 
 
 def _scene_graph_from(parent: dict):
-    """A pickled scene tree rebuilt as the DiGraph class pyrender.scene uses in this process."""
+    """A pickled scene tree rebuilt as the DiGraph class pyrender.scene uses in this process (the GL platform
+    chosen first, as the renderer does: pyrender imports PyOpenGL, which fixes the process's platform)."""
+    if chosen() is None and "OpenGL" not in sys.modules:
+        try:
+            choose()
+        except BackendError:
+            pass  # no headless GL here: the tree still unpickles (pyrender imports as it would anyway)
     import pyrender.scene
 
     graph = pyrender.scene.nx.DiGraph()

@@ -123,12 +123,13 @@ def test_pyrender_uses_only_the_scene_graph_calls_facerender_provides():
     # A newer pyrender that calls another networkx function or graph method would meet a name the tree lacks:
     # this fails first, naming it (add it to backends._SceneTree / SCENE_GRAPH_NAMES, or drop the tree).
     import re
-
-    import pyrender
+    from importlib.util import find_spec
 
     from facerender.backends import SCENE_GRAPH_NAMES, _SceneGraphs, _SceneTree
 
-    package = Path(pyrender.__file__).parent
+    # pyrender's files, not an import: PyOpenGL imported bare here would fix this process's GL platform before
+    # the renderer chooses one (a later test's renderer then refused)
+    package = Path(find_spec("pyrender").origin).parent
     used_nx, used_graph = set(), set()
     for path in package.rglob("*.py"):
         text = path.read_text(encoding="utf-8")
@@ -176,11 +177,11 @@ def test_a_pyrender_whose_scene_calls_more_keeps_the_real_networkx(tmp_path):
     calls a graph method the tree lacks is left with networkx."""
     from types import SimpleNamespace
 
+    from importlib.util import find_spec
+
     from facerender.backends import _pyrender_uses_only_known_graph_calls
 
-    import pyrender
-
-    real = SimpleNamespace(submodule_search_locations=[str(Path(pyrender.__file__).parent)])
+    real = SimpleNamespace(submodule_search_locations=[str(Path(find_spec("pyrender").origin).parent)])
     assert _pyrender_uses_only_known_graph_calls(real)
     (tmp_path / "scene.py").write_text("import networkx as nx\ng = nx.DiGraph()\ng._digraph = g\n"
                                        "self._digraph.predecessors(n)\nnx.shortest_path(g, 1, 2)\n")
