@@ -23,10 +23,13 @@ NASAL_ROOT_BLEND = 1.0  # the foot reaches its full drop this far (share of the 
 ACROSS_EASE = 0.05  # a fade carried past the midline eases only this share at its ends: nearly even (both brows drawn in compress the glabella at most 1.05x the mean)
 GLABELLA_BLEND = 0.004  # metres inside the inner canthi over which a squeeze's vertical fade to the lids hands over to none
 BROW_LOW_GAP = 0.0  # metres above the margin where the ramp of a brow lowered beyond its knee ends ...
-BROW_LOW_EASE = 0.1  # ... and its ease (steepest slope 1/(1 - ease) of the mean: 1.11, the ramp's 1.33)
+BROW_LOW_EASE = 0.1  # ... and its ease (steepest slope 1/(1 - ease) of the mean: 1.11, the ramp's 1.33) for the outer brow ...
+BROW_MIDDLE_EASE = 0.01  # ... and the middle brow's, all but even (1.01x): at 0.1 ada and noor folded the lid skin 5-8 mm above the margin at -234 ENS (4, 16 triangles); the outer brow at 0.01 folded from -165 (the ramp's lateral end)
 BROW_NASAL_DROP = 0.012  # metres the foot of an inner brow's ramp lowered beyond its knee sinks further where the skin lies in front of the inner canthus ...
-BROW_NASAL_DEPTH = (0.004, 0.012)  # ... starting this far in front of the canthus and complete by the second (the canthus itself stays the foot)
-BROW_NASAL_LID_RIM = 0.003  # metres from the lower lid over which that field fades in (raised cosine): the lid's skin in front of the canthus stays, so the rows above it are not crushed onto it
+BROW_NASAL_DEPTH = (0.004, 0.020)  # ... starting this far in front of the canthus and complete by the second (the canthus itself stays the foot; to 12 mm ada and noor folded the side of the nasal root 5-9 mm in front of it from -180/-195 ENS)
+BROW_NASAL_LID_RIM = 0.0035  # metres from the lower lid over which that field fades in (raised cosine): the lid's skin in front of the canthus stays, so the rows above it are not crushed onto it
+BROW_NASAL_GAP = 0.0025  # metres above the margin where that ramp ends (the brows' own 1.5 mm) ...
+BROW_NASAL_EASE = 0.01  # ... and its ease: all but even (1.01x the mean; the brows' own 0.25, 1.33x)
 BROW_OUTER_DROP = 0.010  # metres the foot of a brow's ramp lowered beyond its knee sinks further lateral to the outer canthus, where no lid bounds the strip ...
 BROW_OUTER_BLEND = 0.012  # ... fully this far (metres in |x|) beyond the upper lid margin's outer end
 BROW_LID_GAP = 0.0015  # metres above the upper lid margin (3.1) where a brow's pull on the lid skin ends
@@ -144,12 +147,13 @@ def region_mask(model, name: str) -> np.ndarray:
     elif name in ("brows_low", "brows_low_outer"):  # the part of a brow lowered beyond its knee: the whole lid skin, nearly evenly
         m = skin * np.where(member(reg, ("upper_lip", "lower_lip", "chin", "lower_lid_l", "lower_lid_r")), 0.0, 1.0)
         if "3.1" in model.fp_positions:  # the outer brow's foot also sinks lateral to the outer canthus
-            m = m * brow_to_lid(model, BROW_LOW_GAP, BROW_LOW_EASE,
-                                outer_drop=BROW_OUTER_DROP if name == "brows_low_outer" else 0.0)
+            outer = name == "brows_low_outer"
+            m = m * brow_to_lid(model, BROW_LOW_GAP, BROW_LOW_EASE if outer else BROW_MIDDLE_EASE,
+                                outer_drop=BROW_OUTER_DROP if outer else 0.0)
     elif name == "brows_nasal":  # the part of an inner brow lowered beyond its knee: down the nasal root's side
         m = skin * np.where(member(reg, ("upper_lip", "lower_lip", "chin", "lower_lid_l", "lower_lid_r")), 0.0, 1.0)
         if "3.1" in model.fp_positions:
-            m = m * brow_to_lid(model, nasal_drop=BROW_NASAL_DROP)
+            m = m * brow_to_lid(model, BROW_NASAL_GAP, BROW_NASAL_EASE, nasal_drop=BROW_NASAL_DROP)
         m = m * (1.0 - _near_region(model, ("lower_lid_l", "lower_lid_r"), BROW_NASAL_LID_RIM))
     elif name == "glabella":  # the brows drawn in (squeeze): glabella_mask
         m = glabella_mask(model)
