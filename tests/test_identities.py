@@ -352,8 +352,10 @@ def test_the_library_expressions_at_1x_fold_no_skin(name):
 
 # The basic expressions amplified 2x (as tests/test_deform.py on the default face, where none folds), measured
 # after the squeeze's knee took the glabella towards its even fade (knees.csv glabella_even) and the inner
-# brows' knee let go of the lower lid's rim: anger folds 6 triangles on ada and noor (was 14 and 18), under
-# the brow heads and on the side of the nasal root just above the inner canthus; fear's upper lids opened 2 x
+# brows' knee let go of the lower lid's rim: anger folded 6 triangles on ada and noor (was 14 and 18), under
+# the brow heads and on the side of the nasal root just above the inner canthus; since browknees (the inner
+# brows' knee ramp all but even, its foot sinking 14 mm over 4-20 mm in front of the canthus) 2 on each, at the
+# lower edge of the brow heads' band (x 13-14 mm, 10 mm above the canthi); fear's upper lids opened 2 x
 # 338 under raised brows on ada folds 2 (docs/face.md; disgust's cheek lift 2 x 132 on bruno folded too until
 # identfolds's cheek knee at 140; sadness's lip corners on chidi 1 and joy's on noor 2 until lips3's corner knees).
 # Strict xfails; python docs/identity_xfails.py prints the measured list.
@@ -386,17 +388,18 @@ def test_the_basic_expressions_at_2x_fold_no_skin(name):
 
 
 # Measured on branch identfolds (the neck's flat-starting blend, the lip push interpolated along the lip, the
-# cheek lift's knee), rebased on folds2x, and on brows3 (the outer brow's knee ramp sinking lateral to the
-# outer canthus): every single FAP is clean over its tested range on every identity but the inner and middle
-# brows lowered (1-16 triangles at -219/-234 ENS) or the inner brow raised to +453 (1 on chidi and noor);
-# before brows3 also the outer brow at -188 (ada 44, bruno 26, chidi 26, mei 35). Before: also the squeeze at +180 (1, until folds2x), head_pitch at +96000 (2 at the neck's rim,
+# cheek lift's knee), rebased on folds2x, on brows3 (the outer brow's knee ramp sinking lateral to the outer
+# canthus) and on browknees (the inner and middle brows' knee ramps all but even, the inner one's foot sinking
+# 14 mm over 4-20 mm in front of the canthus): every single FAP is clean over its tested range on every
+# identity but the inner brow raised to +453 (1 on chidi and noor). Before browknees also the inner and middle
+# brows lowered (ada 4 states, chidi 2, noor 4: 1-16 triangles at -219/-234 ENS); before brows3 the outer brow at
+# -188 (ada 44, bruno 26, chidi 26, mei 35). Before: also the squeeze at +180 (1, until folds2x), head_pitch at +96000 (2 at the neck's rim,
 # mei 190 in the throat), raise_b_lip_lm/_rm/_o at +800 (2-4 beside the nose wing) and lift_l/r_cheek at +281
 # (4-6). Strict xfails, so a fix shows up as XPASS; refresh with: python docs/identity_xfails.py (after a
 # change of the face, the fields or tested_ranges.csv).
 RANGE_FOLDS_KNOWN: dict[str, set[str]] = {
-    'ada': {'raise_l_i_eyebrow', 'raise_l_m_eyebrow', 'raise_r_i_eyebrow', 'raise_r_m_eyebrow'},
     'chidi': {'raise_l_i_eyebrow', 'raise_r_i_eyebrow'},
-    'noor': {'raise_l_i_eyebrow', 'raise_l_m_eyebrow', 'raise_r_i_eyebrow', 'raise_r_m_eyebrow'},
+    'noor': {'raise_l_i_eyebrow', 'raise_r_i_eyebrow'},
 }
 _RANGE_FOLDS: dict = {}
 

@@ -320,9 +320,10 @@ def _brow_knee_field(model, row: dict) -> np.ndarray:
     - ``brows_low`` (a middle or outer brow lowered; ``brows_low_outer`` the outer, whose foot also sinks
       lateral to the outer canthus, ``weights.BROW_OUTER_DROP``): the FAP's band along the brow (``brow_fields``, the
       side's three brow points) over the lid skin down to the margin itself, nearly evenly
-      (``weights.BROW_LOW_GAP``, ``BROW_LOW_EASE``);
-    - ``brows_nasal`` (an inner brow lowered): the same band over the brows' own ramp, whose foot sinks
-      down the side of the nasal root in front of the inner canthus (``weights.BROW_NASAL_DROP``)."""
+      (``weights.BROW_LOW_GAP``, ``BROW_MIDDLE_EASE``; the outer ``BROW_LOW_EASE``);
+    - ``brows_nasal`` (an inner brow lowered): the same band over a nearly even ramp ending just above the
+      margin (``weights.BROW_NASAL_GAP``, ``BROW_NASAL_EASE``), whose foot sinks down the side of the nasal
+      root in front of the inner canthus (``weights.BROW_NASAL_DROP``, ``BROW_NASAL_DEPTH``)."""
     f = row["faps"][0]
     v0 = np.asarray(model.vertices, dtype=np.float64)
     p = model.fp(f.feature_point)
