@@ -54,8 +54,9 @@ def test_table_values_lie_in_the_standard_range_and_match_greta_except_documente
         if r["greta_value"] and int(r["greta_value"]) != int(r["value"]):
             assert r["note"], f"{r['au']} FAP {r['fap']} changed without a note"
             changed.append((r["au"], int(r["fap"])))
-    assert sorted(changed) == [("AU17", 18), ("AU22", 8), ("AU22", 9), ("AU32", 14), ("AU32", 47), ("AU35", 39),
-                               ("AU63", 19), ("AU63", 20), ("AU64", 21), ("AU64", 22), ("AU7", 21), ("AU7", 22)]
+    assert sorted(changed) == [("AU17", 18), ("AU22", 6), ("AU22", 7), ("AU22", 8), ("AU22", 9), ("AU32", 14),
+                               ("AU32", 47), ("AU35", 39), ("AU63", 19), ("AU63", 20), ("AU64", 21), ("AU64", 22),
+                               ("AU7", 21), ("AU7", 22)]
     assert all(r["note"] for r in rows if r["au"] == "AU9")  # the constructed AU says why per FAP
 
 
