@@ -114,3 +114,16 @@ def test_a_lower_lip_raised_far_with_the_corners_stretched_folds_no_bag_triangle
     out, f = deform(model, values), model.faces
     n0, n = (np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]) for v in (model.vertices, out))
     assert not np.any((np.einsum("ij,ij->i", n, n0) <= 0) & (np.linalg.norm(n0, axis=1) > 1e-12))
+
+
+@pytest.mark.parametrize("name", [None, "ada", "bruno", "chidi", "mei", "noor"])
+def test_a_cheek_lifted_past_its_knee_and_sucked_in_folds_nothing(name):
+    """AU6 / cheekSquint's pair (lift 400, puff -100, with the lower lid 100): the puff fades to the lids
+    next to them (mask cheeks_puff), not over the strip the lift compresses (it folded bruno, chidi, mei 51-75)."""
+    from facerender.face.registry import resolve_model
+    from test_deform import flipped
+
+    m = resolve_model(name)
+    one = dict(lift_l_cheek=400, puff_l_cheek=-100, close_b_l_eyelid=100)
+    both = dict(one, lift_r_cheek=400, puff_r_cheek=-100, close_b_r_eyelid=100)
+    assert list(flipped(m, deform(m, np.stack([state(**one), state(**both)])))) == [0, 0]
