@@ -118,8 +118,8 @@ def test_a_lower_lip_raised_far_with_the_corners_stretched_folds_no_bag_triangle
 
 @pytest.mark.parametrize("name", [None, "ada", "bruno", "chidi", "mei", "noor"])
 def test_a_cheek_lifted_past_its_knee_and_sucked_in_folds_nothing(name):
-    """AU6 / cheekSquint's pair (lift 400, puff -100, with the lower lid 100): the puff fades to the lids
-    next to them (mask cheeks_puff), not over the strip the lift compresses (it folded bruno, chidi, mei 51-75)."""
+    """AU6 / cheekSquint's pair (lift 400, puff -100, with the lower lid 100): a sucked-in cheek's knee fades it to
+    the lids next to them (mask cheeks_puff), not over the strip the lift compresses (it folded bruno, chidi, mei 51-75)."""
     from facerender.face.registry import resolve_model
     from test_deform import flipped
 

@@ -264,10 +264,12 @@ def knee_field(model, row: dict) -> np.ndarray:
         return _cheek_knee_field(model, row)
     if row["field"] == "cheek_orbit":
         return _cheek_orbit_field(model, row)
+    if row["field"] == "cheek_puff":
+        return _cheek_puff_field(model, row)
     if row["field"] not in ("broad", "across", "lift"):
         raise ValueError(f"data/face/knees.csv: knee {row['name']!r}: unknown field {row['field']!r} "
                          f"(expected 'mandible', 'lip', 'broad', 'across', 'lift', 'glabella', 'glabella_even', 'brows_low', 'brows_low_outer', "
-                         f"'brows_nasal', 'cheek' or 'cheek_orbit')")
+                         f"'brows_nasal', 'cheek', 'cheek_orbit' or 'cheek_puff')")
     from .weights import even_ramp
 
     v0 = np.asarray(model.vertices, dtype=np.float64)
@@ -429,6 +431,26 @@ def translation_fields(model) -> dict[int, tuple[np.ndarray, np.ndarray, bool]]:
         ids = np.nonzero(np.linalg.norm(vec, axis=1) > 1e-7 * model.fapu[row["faps"][0].unit])[0]
         out[knees.key(k)] = (ids, vec[ids], False)
     return out
+
+
+def _cheek_puff_field(model, row: dict) -> np.ndarray:
+    """(V, 3) per unit of a cheek sucked in past its knee: the puff's own falloff and motion, but fading
+    to the lids over the rim next to them (mask ``cheeks_puff``), which a lifted cheek carries along, not
+    over the strip below them that the lift compresses (AU6's lift 400 + puff -100 folded it)."""
+    f = row["faps"][0]
+    frow = {int(r["fap"]): r for r in falloff_table()}[f.number]
+    unit = model.fapu[f.unit]
+    p = model.fp(f.feature_point)
+    fpv = model.feature_points[f.feature_point]
+    share = region_mask(model, "cheeks_puff") * side_weight(model, f.side, None)
+    if 0.0 < share[fpv] < 1.0:
+        share = np.minimum(1.0, share / share[fpv])
+    radius = float(frow["radius_x0"]) * unit * 1024.0
+    w = raised_cosine(_elongated_distance(np.asarray(model.vertices, dtype=np.float64) - p, f.vector,
+                                          float(frow["along"] or 1.0)) / radius) * share
+    w[fpv] = 1.0
+    dirs = np.array(directions(model, f, frow["motion"], float(frow.get("bulge") or 0.0)), dtype=np.float64)
+    return unit * w[:, None] * dirs
 
 
 def _cheek_orbit_field(model, row: dict) -> np.ndarray:

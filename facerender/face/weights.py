@@ -14,7 +14,7 @@ from .shapes import raised_cosine, smootherstep, smoothstep
 MIDLINE_BLEND = 0.004  # metres: a left FAP fades to 0 over this distance across the midline
 NASAL_ROOT_DROP = 0.012  # metres: how far below the inner canthus a lowered brow's pull reaches at the midline
 CHEEK_RAMP_SHARE = 1.0  # share of the cheek point's distance to the lids over which cheek FAPs fade out
-CHEEK_PUFF_SHARE = 0.3  # a puffed or sucked-in cheek (FAP 39/40, mask cheeks_puff) fades to the lids over this share of the cheek point's distance to them (5.8 mm on bruno) ...
+CHEEK_PUFF_SHARE = 0.3  # a cheek sucked in (FAP 39/40 below 0: its knee, knees.csv cheek_l_suck, mask cheeks_puff) fades to the lids over this share of the cheek point's distance to them (5.8 mm on bruno) ...
 CHEEK_PUFF_EASE = 0.25  # ... with this ease: the fade lies next to the lids, which a cheek lifted past its knee carries along, not over the 6-16 mm below them that the lift compresses (to 0.2-0.5 at 400 on bruno); over the lift's own ramp (share 1.0) the puff's sideways shear there folded AU6 and cheekSquint (lift 400 + puff -100) on bruno, chidi, mei
 CHEEK_RAMP_EASE = 0.25  # ... with this ease at each end (steepest slope 1.33x the mean: the library's cheek lifts, up to 132 ENS, are shaped with it)
 CHEEK_KNEE_EASE = 0.05  # ... and a lift past its knee (knees.csv) nearly evenly, 1.05x (the whole lift at 1.33x folded the lateral cheek at 281 ENS on bruno, chidi and mei, whose cheek points lie 19.4-20.5 mm from the lids, not 22.6-23.1)
@@ -135,7 +135,7 @@ def region_mask(model, name: str) -> np.ndarray:
     elif name == "chin":
         m = (skin * not_lid + bag_lo) * lo
         m = np.where(member(reg, ("upper_lip", "mouth_upper")), 0.0, m)
-    elif name == "cheeks_puff":  # a cheek puffed or sucked in: the skin, fading to the lids over a short rim
+    elif name == "cheeks_puff":  # a cheek sucked in (its knee field cheek_puff): the skin, fading to the lids over a short rim
         m = member(reg, MASK_SKIN).astype(np.float64) * cheek_to_lid(model, CHEEK_PUFF_EASE, CHEEK_PUFF_SHARE)
     elif name in ("brows", "cheeks", "nose"):
         m = skin * (1.0 - lidness(model, 0.004)) if name == "brows" else skin * not_lid
