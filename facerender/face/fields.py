@@ -28,7 +28,8 @@ COARSE_RADIUS = 0.018  # metres: the scale of the "head" the skin slides on (lip
 KNEE_RIGID = (0.2, 0.45)  # a sideways knee field moves rigidly within the first share of its reach, blending to the slide by the second
 KNEE_ACROSS = 2.0  # a corner pulled far in shifts the lips up to this many times its distance past the midline
 KNEE_GLABELLA_ACROSS = 1.0  # a squeeze past its knee fades on past the midline over this share of the brow head's distance to it
-KNEE_GLABELLA_PULL = 2.0  # a brow drawn in past its knee: its excess also takes this many times (even fade - own field) along, so the whole move tends to the even fade
+KNEE_GLABELLA_PULL = 1.5  # a brow drawn in past its knee: its excess also takes this many times (even fade - own field) along, so the whole move tends to the even fade (at 150 ES, AU4's squeeze, the own field's share is 0: at 2.0 it was -30 and both brows drawn in crushed the glabella's midline strip to 3-8 % of its area)
+KNEE_GLABELLA_LEVEL = 0.6  # share of the up/down part of a squeeze's knee field taken out (kept level): under the brow head the slide along the head also pushed the skin down, onto the lowered inner brow's compressed ramp (AU4 folded there)
 KNEE_BAG_DEPTH = (0.008, 0.02)  # metres behind the lips over which a lip raised past its knee lets go of the bag
 BAG_DEPTH = 0.7  # depth behind the lips counts this much in a mouth-bag vertex's distance to a vertical lip FAP
 
@@ -319,6 +320,9 @@ def _brow_knee_field(model, row: dict) -> np.ndarray:
       its difference from the FAP's own field (added in ``translation_fields``): the more a brow is drawn
       in past the knee, the nearer the whole move comes to the even fade (the own field's steep fall to
       the midline and down to the lids compresses and shears the glabella under lowered brows);
+      The knee fields of a squeeze slide on the head but keep only ``1 - KNEE_GLABELLA_LEVEL`` of the slide's
+      up/down part: the skin under the brow head faces down, where sliding it in also lowered it onto the
+      ramp a lowered inner brow compresses (AU4: the two fields' shears added up to folds);
     - ``brows_low`` (a middle or outer brow lowered; ``brows_low_outer`` the outer, whose foot also sinks
       lateral to the outer canthus, ``weights.BROW_OUTER_DROP``): the FAP's band along the brow (``brow_fields``, the
       side's three brow points) over the lid skin down to the margin itself, nearly evenly
@@ -341,8 +345,13 @@ def _brow_knee_field(model, row: dict) -> np.ndarray:
                 and g.name.endswith("_eyebrow")]
         w = brow_fields(model, {g.number: (g.side, model.fp(g.feature_point)) for g in side}, row["field"])[f.number]
     w = np.asarray(w, dtype=np.float64).copy()
-    w[model.feature_points[f.feature_point]] = 1.0
-    return model.fapu[f.unit] * w[:, None] * directions(model, f, "slide", 0.0)
+    fpv = model.feature_points[f.feature_point]
+    w[fpv] = 1.0
+    dirs = np.array(directions(model, f, "slide", 0.0), dtype=np.float64)
+    if row["field"] in ("glabella", "glabella_even") and KNEE_GLABELLA_LEVEL:
+        dirs[:, 1] *= 1.0 - KNEE_GLABELLA_LEVEL
+        dirs = dirs / max(float(dirs[fpv] @ np.asarray(f.vector, dtype=np.float64)), 1e-3)
+    return model.fapu[f.unit] * w[:, None] * dirs
 
 
 def _cheek_knee_field(model, row: dict) -> np.ndarray:
