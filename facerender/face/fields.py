@@ -28,7 +28,7 @@ COARSE_RADIUS = 0.018  # metres: the scale of the "head" the skin slides on (lip
 KNEE_RIGID = (0.2, 0.45)  # a sideways knee field moves rigidly within the first share of its reach, blending to the slide by the second
 KNEE_ACROSS = 2.0  # a corner pulled far in shifts the lips up to this many times its distance past the midline
 KNEE_GLABELLA_ACROSS = 1.0  # a squeeze past its knee fades on past the midline over this share of the brow head's distance to it
-KNEE_GLABELLA_PULL = 1.5  # a brow drawn in past its knee: its excess also takes this many times (even fade - own field) along, so the whole move tends to the even fade (at 150 ES, AU4's squeeze, the own field's share is 0: at 2.0 it was -30 and both brows drawn in crushed the glabella's midline strip to 3-8 % of its area)
+KNEE_GLABELLA_PULL = 1.75  # a brow drawn in past its knee: its excess also takes this many times (even fade - own field) along, so the whole move tends to the even fade, up to the squeeze_*_end knee (155 ES), past which only the even fade moves on (glabella_end); was 2 with no end: at AU4's 150 ES both brows drawn in crushed the glabella's midline strip to 3-8 % of its area
 KNEE_GLABELLA_LEVEL = 0.6  # share of the up/down part of a squeeze's knee field taken out (kept level): under the brow head the slide along the head also pushed the skin down, onto the lowered inner brow's compressed ramp (AU4 folded there)
 KNEE_BAG_DEPTH = (0.008, 0.02)  # metres behind the lips over which a lip raised past its knee lets go of the bag
 BAG_DEPTH = 0.7  # depth behind the lips counts this much in a mouth-bag vertex's distance to a vertical lip FAP
@@ -259,7 +259,7 @@ def knee_field(model, row: dict) -> np.ndarray:
     if row["field"] == "mandible":
         w = drop_weight(model, [g.feature_point for g in row["faps"]])
         return unit * w[:, None] * np.asarray(f.vector, dtype=np.float64)[None, :]
-    if row["field"] in ("glabella", "glabella_even", "brows_low", "brows_low_outer", "brows_nasal"):
+    if row["field"] in ("glabella", "glabella_even", "glabella_end", "brows_low", "brows_low_outer", "brows_nasal"):
         return _brow_knee_field(model, row)
     if row["field"] == "cheek":
         return _cheek_knee_field(model, row)
@@ -269,7 +269,7 @@ def knee_field(model, row: dict) -> np.ndarray:
         return _cheek_puff_field(model, row)
     if row["field"] not in ("broad", "across", "lift"):
         raise ValueError(f"data/face/knees.csv: knee {row['name']!r}: unknown field {row['field']!r} "
-                         f"(expected 'mandible', 'lip', 'broad', 'across', 'lift', 'glabella', 'glabella_even', 'brows_low', 'brows_low_outer', "
+                         f"(expected 'mandible', 'lip', 'broad', 'across', 'lift', 'glabella', 'glabella_even', 'glabella_end', 'brows_low', 'brows_low_outer', "
                          f"'brows_nasal', 'cheek', 'cheek_orbit' or 'cheek_puff')")
     from .weights import even_ramp
 
@@ -320,6 +320,10 @@ def _brow_knee_field(model, row: dict) -> np.ndarray:
       its difference from the FAP's own field (added in ``translation_fields``): the more a brow is drawn
       in past the knee, the nearer the whole move comes to the even fade (the own field's steep fall to
       the midline and down to the lids compresses and shears the glabella under lowered brows);
+      ``glabella_end`` (a brow drawn in further still, past its second knee): ``(1 + KNEE_GLABELLA_PULL)``
+      times the own field less ``KNEE_GLABELLA_PULL`` times the even fade, so from there on the whole move
+      grows by the even fade alone (the pull's negative share of the own field stops growing: squeeze alone
+      clean to 206 with a pull of 1.75, which folds it without the end).
       The knee fields of a squeeze slide on the head but keep only ``1 - KNEE_GLABELLA_LEVEL`` of the slide's
       up/down part: the skin under the brow head faces down, where sliding it in also lowered it onto the
       ramp a lowered inner brow compresses (AU4: the two fields' shears added up to folds);
@@ -333,7 +337,7 @@ def _brow_knee_field(model, row: dict) -> np.ndarray:
     f = row["faps"][0]
     v0 = np.asarray(model.vertices, dtype=np.float64)
     p = model.fp(f.feature_point)
-    if row["field"] in ("glabella", "glabella_even"):
+    if row["field"] in ("glabella", "glabella_even", "glabella_end"):
         frow = {int(r["fap"]): r for r in falloff_table()}[f.number]
         share = region_mask(model, "glabella") * side_weight(model, f.side, abs(p[0]), KNEE_GLABELLA_ACROSS)
         delta = v0 - p
@@ -348,7 +352,7 @@ def _brow_knee_field(model, row: dict) -> np.ndarray:
     fpv = model.feature_points[f.feature_point]
     w[fpv] = 1.0
     dirs = np.array(directions(model, f, "slide", 0.0), dtype=np.float64)
-    if row["field"] in ("glabella", "glabella_even") and KNEE_GLABELLA_LEVEL:
+    if row["field"] in ("glabella", "glabella_even", "glabella_end") and KNEE_GLABELLA_LEVEL:
         dirs[:, 1] *= 1.0 - KNEE_GLABELLA_LEVEL
         dirs = dirs / max(float(dirs[fpv] @ np.asarray(f.vector, dtype=np.float64)), 1e-3)
     return model.fapu[f.unit] * w[:, None] * dirs
@@ -429,6 +433,14 @@ def translation_fields(model) -> dict[int, tuple[np.ndarray, np.ndarray, bool]]:
             vec *= _bag_depth_fade(model)[:, None] * model.fapu[row["faps"][0].unit]
         else:
             vec = knee_field(model, row)
+        if row["field"] == "glabella_end":  # past the pull's end only the even fade: (1 + PULL) own - PULL even
+            f = row["faps"][0]
+            own = np.zeros_like(vec)
+            own[out[f.number][0]] = out[f.number][1]
+            i = model.feature_points[f.feature_point]
+            fp_move = vec[i].copy()
+            vec = (1.0 + KNEE_GLABELLA_PULL) * own - KNEE_GLABELLA_PULL * vec
+            vec[i] = fp_move
         if row["field"] == "glabella_even":  # the excess also evens out the squeeze's own field
             f = row["faps"][0]
             own = np.zeros_like(vec)
