@@ -18,17 +18,16 @@ from test_deform import _lids_apart, flipped
 MODELS = ["default", *sorted(shipped_dirs())]
 
 # Measured 2026-12-22 after cheek400 and browknees; AU22 off since au22 (its inner corners -240, not Greta's -400);
-# AU6 and cheekSquintLeft/Right off on bruno, chidi, mei since squint (the puff's fade to the lids, mask cheeks_puff):
-# {model: {entry: folded triangles}}.
+# AU6 and cheekSquintLeft/Right off on bruno, chidi, mei since squint (the puff's fade to the lids, mask cheeks_puff);
+# AU4 and browDown since au4 (the squeeze's knee fields kept 70 % level, its pull 1.75 ending at 155 ES: AU4 was
+# 26/40/22/30/20/40, browDown 3/6/63/11/51/9 a side): {model: {entry: folded triangles}}.
 FOLDS_KNOWN: dict[str, dict[str, int]] = {
-    "default": {"AU4": 26, "AU12": 2, "mouthClose": 1, "mouthSmileLeft": 1, "mouthSmileRight": 1,
-                "browDownLeft": 3, "browDownRight": 3},
-    "ada": {"AU4": 40, "AU20": 1, "mouthStretchRight": 1, "browDownLeft": 6, "browDownRight": 6},
-    "bruno": {"AU4": 22, "mouthClose": 2, "browDownLeft": 63, "browDownRight": 63},
-    "chidi": {"AU4": 30, "mouthClose": 2, "browDownLeft": 11, "browDownRight": 11},
-    "mei": {"AU4": 20, "mouthClose": 1, "browDownLeft": 51, "browDownRight": 51},
-    "noor": {"AU4": 40, "AU12": 2, "mouthSmileLeft": 1, "mouthSmileRight": 1, "browDownLeft": 9,
-             "browDownRight": 9},
+    "default": {"AU12": 2, "mouthClose": 1, "mouthSmileLeft": 1, "mouthSmileRight": 1},
+    "ada": {"AU20": 1, "mouthStretchRight": 1},
+    "bruno": {"mouthClose": 2},
+    "chidi": {"mouthClose": 2},
+    "mei": {"mouthClose": 1},
+    "noor": {"AU12": 2, "mouthSmileLeft": 1, "mouthSmileRight": 1},
 }
 _MEASURED: dict = {}
 
