@@ -356,7 +356,7 @@ def test_the_library_expressions_at_1x_fold_no_skin(name):
 # the brow heads and on the side of the nasal root just above the inner canthus; since browknees (the inner
 # brows' knee ramp all but even, its foot sinking 14 mm over 4-20 mm in front of the canthus) 2 on each, at the
 # lower edge of the brow heads' band (x 13-14 mm, 10 mm above the canthi); since au4 (the squeeze's knee fields
-# kept 60 % level, its pull 1.75 ending at 155 ES) anger folds none on any model; fear's upper lids opened 2 x
+# kept 70 % level, its pull 1.75 ending at 155 ES) anger folds none on any model; fear's upper lids opened 2 x
 # 338 under raised brows on ada folds 2 (docs/face.md; disgust's cheek lift 2 x 132 on bruno folded too until
 # identfolds's cheek knee at 140; sadness's lip corners on chidi 1 and joy's on noor 2 until lips3's corner knees).
 # Strict xfails; python docs/identity_xfails.py prints the measured list.

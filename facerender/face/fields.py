@@ -29,7 +29,7 @@ KNEE_RIGID = (0.2, 0.45)  # a sideways knee field moves rigidly within the first
 KNEE_ACROSS = 2.0  # a corner pulled far in shifts the lips up to this many times its distance past the midline
 KNEE_GLABELLA_ACROSS = 1.0  # a squeeze past its knee fades on past the midline over this share of the brow head's distance to it
 KNEE_GLABELLA_PULL = 1.75  # a brow drawn in past its knee: its excess also takes this many times (even fade - own field) along, so the whole move tends to the even fade, up to the squeeze_*_end knee (155 ES), past which only the even fade moves on (glabella_end); was 2 with no end: at AU4's 150 ES both brows drawn in crushed the glabella's midline strip to 3-8 % of its area
-KNEE_GLABELLA_LEVEL = 0.6  # share of the up/down part of a squeeze's knee field taken out (kept level): under the brow head the slide along the head also pushed the skin down, onto the lowered inner brow's compressed ramp (AU4 folded there)
+KNEE_GLABELLA_LEVEL = 0.7  # share of the up/down part of a squeeze's knee field taken out (kept level): under the brow head the slide along the head also pushed the skin down, onto the lowered inner brow's compressed ramp (AU4 folded there)
 KNEE_BAG_DEPTH = (0.008, 0.02)  # metres behind the lips over which a lip raised past its knee lets go of the bag
 BAG_DEPTH = 0.7  # depth behind the lips counts this much in a mouth-bag vertex's distance to a vertical lip FAP
 
