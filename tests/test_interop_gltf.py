@@ -86,18 +86,13 @@ def test_morph_weights_reproduce_deform_on_the_translational_part(glb, model, tr
 def test_the_knees_have_targets_of_their_own(rig, model):
     """Past a knee (face/knees.py) deform hands a lip group's (or a brow's, or a cheek's) excess to a field of its own; the rig
     measures each as a target and splits the weights the same way, so far moves stay exact."""
-    assert [n for n in rig.target_names if n.startswith("knee:")] == [f"knee:{n}" for n in
-                                                                      ("lower_lip_drop", "stretch_l_out",
-                                                                       "stretch_r_out", "stretch_l_in",
-                                                                       "stretch_r_in", "lower_lip_raise",
-                                                                       "squeeze_l_in", "squeeze_l_out",
-                                                                       "squeeze_r_in", "squeeze_r_out",
-                                                                       "brow_l_m_down", "brow_r_m_down",
-                                                                       "brow_l_o_down", "brow_r_o_down",
-                                                                       "brow_l_i_down", "brow_r_i_down",
-                                                                       "cheek_l_lift", "cheek_r_lift",
-                                                                       "corner_l_up", "corner_r_up",
-                                                                       "corner_l_down", "corner_r_down")]
+    from facerender.face.knees import table
+
+    # one target per row of data/face/knees.csv, in its order (the list grows with the knees: the cheek's suck
+    # and the squeeze's end since this session's squint and au4 branches)
+    knees = [n for n in rig.target_names if n.startswith("knee:")]
+    assert knees == [f"knee:{r['name']}" for r in table()]
+    assert {"knee:lower_lip_drop", "knee:squeeze_l_end", "knee:cheek_r_suck", "knee:corner_r_down"} <= set(knees)
     far = rigmod._vec(rigmod.OPEN_LIPS)
     for name in ("raise_b_midlip", "raise_b_lip_lm", "raise_b_lip_rm", "raise_b_midlip_o", "raise_b_lip_lm_o",
                  "raise_b_lip_rm_o"):

@@ -198,7 +198,7 @@ def build_rig(model) -> Rig:
             lin_targets.append((plus - minus) * (REFERENCE / (2 * step[i])))
         else:
             nonlinear.append(i)
-    knee_names, knee_targets = _knee_targets(model, base)
+    knee_names, knee_targets = _knee_targets(model, base, dict(zip(linear, lin_targets)))
     human = domains.get("human")
     baked, baked_targets = [], []
     for i in nonlinear:
@@ -252,20 +252,39 @@ def build_rig(model) -> Rig:
     return rig
 
 
-def _knee_targets(model, base: np.ndarray) -> tuple[list[str], list[np.ndarray]]:
+def _knee_targets(model, base: np.ndarray, lin: dict[int, np.ndarray]) -> tuple[list[str], list[np.ndarray]]:
     """Each knee's field at REFERENCE, measured through ``deform``: its group held at the knee and moved
-    past it by STEP (the lip fields take the knee in both, so the difference is the knee's field alone)."""
+    past it by STEP, or by half the way to a further knee of the same group. The lip fields take the knee
+    in both, so the difference is the knee's field alone; where it is not (past a further knee the nearer
+    one's excess grows too and the FAP's own value falls back: the squeeze's end, ``knees.csv``), the
+    parts the other targets carry (``lin``: the linear FAPs' targets by column) are taken out."""
     from ..face.deform import deformer
 
-    knees = deformer(model).knees
-    targets = []
-    for _, cols, side, knee in knees.rows:
+    d = deformer(model)
+    rows = d.knees.rows
+    targets: list = [None] * len(rows)
+
+    def shares(i, j):  # knees i and j act on the same side of a common FAP
+        return rows[i][2] == rows[j][2] and bool(set(rows[i][1].tolist()) & set(rows[j][1].tolist()))
+
+    for i in sorted(range(len(rows)), key=lambda r: rows[r][3]):  # nearer knees first
+        _, cols, side, knee = rows[i]
+        step = min([STEP] + [(rows[j][3] - knee) / 2.0 for j in range(len(rows)) if rows[j][3] > knee and shares(i, j)])
         at, past = base.copy(), base.copy()
         at[cols] = side * knee
-        past[cols] = side * (knee + STEP)
+        past[cols] = side * (knee + step)
         D = _deform(model, np.array([at, past]))
-        targets.append((D[1] - D[0]) * (REFERENCE / (side * STEP)))  # the excess is side * STEP
-    return list(knees.names), targets
+        V, e = d.knees(d.follow(np.array([at, past])))
+        dV, de = V[1] - V[0], e[1] - e[0]
+        t = D[1] - D[0]
+        for k in np.flatnonzero(np.abs(dV) > 1e-9):
+            if k in lin:
+                t = t - dV[k] * lin[k] / REFERENCE
+        for j in np.flatnonzero(np.abs(de) > 1e-9):
+            if j != i and targets[j] is not None:
+                t = t - de[j] * targets[j] / REFERENCE
+        targets[i] = t * (REFERENCE / de[i])  # de[i] is side * step
+    return list(d.knees.names), targets
 
 
 def _add_jaw_correctives(rig: Rig) -> None:
