@@ -201,6 +201,7 @@ class Deformer:
             # the rotation of an opened lid is smooth across x: sampled along the lid, smoothed over
             # LID_OPEN_SMOOTH (a Gaussian) and read back at each vertex
             xs = np.linspace(x_lo, x_hi, LID_OPEN_SAMPLES)
+            along = np.argsort(ex[np.asarray(up_c)])  # the margins' points in x order (paired by index)
 
             def smoothing(width):
                 g = np.exp(-0.5 * ((xs[:, None] - xs[None, :]) / width) ** 2)
@@ -215,9 +216,8 @@ class Deformer:
                 "xs_smooth": smoothing(LID_OPEN_SMOOTH[0]), "xs_smooth_far": smoothing(LID_OPEN_SMOOTH[1]),
                 "xs_at": (np.interp(ex[cand][keep], xs, np.arange(len(xs)))),
                 # the margins' points, paired by index (same x), for _lids_meet
-                "m_up": np.asarray(up_c)[np.argsort(ex[np.asarray(up_c)])],
-                "m_lo": np.asarray(lo_c)[np.argsort(ex[np.asarray(up_c)])],
-                "m_x": np.sort(ex[np.asarray(up_c)]), "x": ex[cand][keep],
+                "m_up": np.asarray(up_c)[along], "m_lo": np.asarray(lo_c)[along], "m_x": ex[np.asarray(up_c)][along],
+                "x": ex[cand][keep],
             })
 
     def _init_eyes(self):

@@ -247,7 +247,6 @@ def knee_field(model, row: dict) -> np.ndarray:
       corner pulled far in shifts the middle of the lips rather than crushing them against it;
     - ``lift``: the ``broad`` fade (reach and height, to the midline), straight along the vector with no
       slide: a lip corner pair raised or lowered far carries the mouth bag's fan behind it;
-    - ``cheek``: the cheek lift's own field with its ramp to the lids nearly even (``_cheek_knee_field``);
     - ``cheek_orbit``: the cheek lift carried up to the upper lid's top edge, lower lid and canthus included,
       and lateral to the eye up the temple (``_cheek_orbit_field``).
     The sliding kinds move along each point's vector slid along the head and kept level
@@ -261,8 +260,6 @@ def knee_field(model, row: dict) -> np.ndarray:
         return unit * w[:, None] * np.asarray(f.vector, dtype=np.float64)[None, :]
     if row["field"] in ("glabella", "glabella_even", "glabella_end", "brows_low", "brows_low_outer", "brows_nasal"):
         return _brow_knee_field(model, row)
-    if row["field"] == "cheek":
-        return _cheek_knee_field(model, row)
     if row["field"] == "cheek_orbit":
         return _cheek_orbit_field(model, row)
     if row["field"] == "cheek_puff":
@@ -270,7 +267,7 @@ def knee_field(model, row: dict) -> np.ndarray:
     if row["field"] not in ("broad", "across", "lift"):
         raise ValueError(f"data/face/knees.csv: knee {row['name']!r}: unknown field {row['field']!r} "
                          f"(expected 'mandible', 'lip', 'broad', 'across', 'lift', 'glabella', 'glabella_even', 'glabella_end', 'brows_low', 'brows_low_outer', "
-                         f"'brows_nasal', 'cheek', 'cheek_orbit' or 'cheek_puff')")
+                         f"'brows_nasal', 'cheek_orbit' or 'cheek_puff')")
     from .weights import even_ramp
 
     v0 = np.asarray(model.vertices, dtype=np.float64)
@@ -356,28 +353,6 @@ def _brow_knee_field(model, row: dict) -> np.ndarray:
         dirs[:, 1] *= 1.0 - KNEE_GLABELLA_LEVEL
         dirs = dirs / max(float(dirs[fpv] @ np.asarray(f.vector, dtype=np.float64)), 1e-3)
     return model.fapu[f.unit] * w[:, None] * dirs
-
-
-def _cheek_knee_field(model, row: dict) -> np.ndarray:
-    """(V, 3) per unit of a cheek lift past its knee: the FAP's own falloff and slide (``falloff.csv``), its
-    ramp to the lids eased over ``weights.CHEEK_KNEE_EASE`` instead of ``CHEEK_RAMP_EASE`` (a lift of 281
-    ENS at 1.33x the mean compression folded the lateral cheek of the wider faces; at 1.05x it does not).
-    No longer used by knees.csv (``cheek_orbit`` replaced it: this ramp still folds every model from 300-320)."""
-    from .weights import CHEEK_KNEE_EASE, cheek_mask
-
-    f = row["faps"][0]
-    frow = {int(r["fap"]): r for r in falloff_table()}[f.number]
-    v0 = np.asarray(model.vertices, dtype=np.float64)
-    p = model.fp(f.feature_point)
-    share = cheek_mask(model, CHEEK_KNEE_EASE) * side_weight(model, f.side, None)
-    fpv = model.feature_points[f.feature_point]
-    if 0.0 < share[fpv] < 1.0:  # as in scalar_fields: the point at the ramp's end takes all of it
-        share = np.minimum(1.0, share / share[fpv])
-    radius = float(frow["radius_x0"]) * model.fapu[f.unit] * 1024.0
-    w = raised_cosine(_elongated_distance(v0 - p, f.vector, float(frow["along"] or 1.0)) / radius) * share
-    w[fpv] = 1.0
-    how = (frow.get("motion") or "world").strip()
-    return model.fapu[f.unit] * w[:, None] * directions(model, f, how, float(frow.get("bulge") or 0.0))
 
 
 def _bag_depth_fade(model) -> np.ndarray:

@@ -17,7 +17,6 @@ CHEEK_RAMP_SHARE = 1.0  # share of the cheek point's distance to the lids over w
 CHEEK_PUFF_SHARE = 0.3  # a cheek sucked in (FAP 39/40 below 0: its knee, knees.csv cheek_l_suck, mask cheeks_puff) fades to the lids over this share of the cheek point's distance to them (5.8 mm on bruno) ...
 CHEEK_PUFF_EASE = 0.25  # ... with this ease: the fade lies next to the lids, which a cheek lifted past its knee carries along, not over the 6-16 mm below them that the lift compresses (to 0.2-0.5 at 400 on bruno); over the lift's own ramp (share 1.0) the puff's sideways shear there folded AU6 and cheekSquint (lift 400 + puff -100) on bruno, chidi, mei
 CHEEK_RAMP_EASE = 0.25  # ... with this ease at each end (steepest slope 1.33x the mean: the library's cheek lifts, up to 132 ENS, are shaped with it)
-CHEEK_KNEE_EASE = 0.05  # ... and a lift past its knee (knees.csv) nearly evenly, 1.05x (the whole lift at 1.33x folded the lateral cheek at 281 ENS on bruno, chidi and mei, whose cheek points lie 19.4-20.5 mm from the lids, not 22.6-23.1)
 JAW_LIP_TAPER = (0.3, 1.0)  # the lower lip hangs on the mandible fully within this share of the corners' |x|, tapering out by the second
 DROP_LIP_TAPER_END = 1.0  # a far-dropped lower lip (drop_weight) tapers out by the corners (share of their |x|) ...
 DROP_LIP_EASE = 0.1  # ... nearly linearly (steepest slope 1.1x the mean): a long drop shears the lip, not folds it
@@ -196,11 +195,11 @@ def glabella_mask(model) -> np.ndarray:
 def cheek_to_lid(model, ease: float = CHEEK_RAMP_EASE, share: float = CHEEK_RAMP_SHARE) -> np.ndarray:
     """0 on the eyelids, 1 from the cheek points (5.3/5.4, the cheek lift's) away, an even ramp in the
     distance to the lids between: a lifted cheek compresses all the skin up to the lids evenly (at most
-    1.33x the mean, ``CHEEK_RAMP_EASE``; past the lift's knee 1.05x, ``CHEEK_KNEE_EASE``) instead of
+    1.33x the mean, ``CHEEK_RAMP_EASE``; a sucked-in cheek's knee over a short ``share`` of it) instead of
     folding it where a short fade holds it (beside the eye's outer corner)."""
     from scipy.spatial import cKDTree
 
-    key = f"cheek_to_lid:{ease}" if share == CHEEK_RAMP_SHARE else f"cheek_to_lid:{ease}:{share}"
+    key = f"cheek_to_lid:{ease}:{share}"
     if key in model._cache:
         return model._cache[key]
     lids = member(model.region, ("upper_lid_l", "upper_lid_r", "lower_lid_l", "lower_lid_r"))
