@@ -127,22 +127,35 @@ def load_fields(model, rebuild: bool = False, key: str | None = None):
     key = key or model_key(model)
     reads, write = _cache_paths(model, key)
     if not rebuild:
-        for path in reads:
-            try:
-                with np.load(path, allow_pickle=False) as z:
-                    if str(z["key"]) == key:
-                        return _unpack(z), "cache"
-            except (OSError, ValueError, KeyError):
-                continue  # missing, unreadable or old: try the next, else rebuild
+        found = read_cached(reads, key, _unpack)
+        if found is not None:
+            return found, "cache"
     packed = build_fields(model)  # float32 like the cache, so a fresh build deforms exactly as a cached one
-    how = "built"
-    if write is not None:
+    return _unpack(packed), ("built+saved" if try_save(packed, write) else "built")
+
+
+def read_cached(paths, key: str, unpack):
+    """``unpack`` of the first archive in ``paths`` that carries ``key``, else None (a missing, unreadable or
+    old file is skipped)."""
+    for path in paths:
         try:
-            save_packed(packed, write)
-            how = "built+saved"
-        except OSError:
-            pass  # a read-only place: keep the fields in memory
-    return _unpack(packed), how
+            with np.load(path, allow_pickle=False) as z:
+                if str(z["key"]) == key:
+                    return unpack(z)
+        except (OSError, ValueError, KeyError):
+            continue
+    return None
+
+
+def try_save(packed: dict[str, np.ndarray], path: Path | None) -> bool:
+    """``save_packed`` to ``path``; False where there is none or it cannot be written (kept in memory)."""
+    if path is None:
+        return False
+    try:
+        save_packed(packed, path)
+    except OSError:
+        return False
+    return True
 
 
 def save_packed(packed: dict[str, np.ndarray], path: Path) -> None:

@@ -81,23 +81,13 @@ def unpack(z) -> dict:
 
 def load_tables(model, fields_key: str, compute: Callable[[], dict]) -> tuple[dict, str]:
     """The model's tables and where they came from (``cache``, ``built`` or ``built+saved``)."""
-    from .basis import _cache_paths, save_packed
+    from .basis import _cache_paths, read_cached, try_save
 
     key = tables_key(fields_key)
     reads, write = _cache_paths(model, fields_key)
-    for path in reads:
-        try:
-            with np.load(path.with_name(TABLES_NAME), allow_pickle=False) as z:
-                if str(z["key"]) == key:
-                    return unpack(z), "cache"
-        except (OSError, ValueError, KeyError):
-            continue  # missing, unreadable or old: try the next, else recompute
+    found = read_cached([p.with_name(TABLES_NAME) for p in reads], key, unpack)
+    if found is not None:
+        return found, "cache"
     tables = compute()
-    how = "built"
-    if write is not None:
-        try:
-            save_packed(pack(tables, key), write.with_name(TABLES_NAME))
-            how = "built+saved"
-        except OSError:
-            pass  # a read-only place: keep them in memory
-    return tables, how
+    saved = write is not None and try_save(pack(tables, key), write.with_name(TABLES_NAME))
+    return tables, ("built+saved" if saved else "built")
